@@ -1,0 +1,3 @@
+"""Imports every command module so that each registers itself on the group."""
+
+# One line per command module; each module decorates its command with ``@cli.command``.

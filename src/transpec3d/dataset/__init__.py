@@ -1,0 +1,1 @@
+"""Data-set layout, manifest, split and loader."""

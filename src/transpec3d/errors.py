@@ -1,0 +1,30 @@
+"""Exceptions that mean "the user's input is wrong", as opposed to a bug.
+
+The command line prints a :class:`TranspecError` as one line and exits with status 2;
+anything else is an internal error (status 1).
+"""
+
+from __future__ import annotations
+
+import os
+
+
+class TranspecError(Exception):
+    """An error caused by the user's input or request, with a message fit to print."""
+
+
+class InputError(TranspecError):
+    """A file that cannot be used: missing, malformed, or inconsistent with others.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The offending file or directory.
+    problem : str
+        What is wrong with it and, where possible, what to do.
+    """
+
+    def __init__(self, path: str | os.PathLike, problem: str):
+        self.path = os.fspath(path)
+        self.problem = problem
+        super().__init__(f"{self.path}: {problem}")

@@ -1,0 +1,1 @@
+"""Rigid transforms, rotations about axes, and primitive fits."""

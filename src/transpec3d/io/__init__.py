@@ -1,0 +1,1 @@
+"""File formats: PLY, PFM, BBF, 16-bit PNG, NPY and YAML, all written atomically."""

@@ -1,0 +1,1 @@
+"""Orchestration of the commands: calibrate, annotate, split, evaluate, simulate."""

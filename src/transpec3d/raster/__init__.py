@@ -1,0 +1,1 @@
+"""TMRP and simple projection of raster point clouds into dense images."""

@@ -1,0 +1,1 @@
+"""The rig model: calibration results, the transform chain and the rig file."""

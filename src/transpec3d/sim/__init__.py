@@ -1,0 +1,1 @@
+"""The virtual TranSpec3D rig: analytic scenes, simulated sensors, truth."""

@@ -1,0 +1,1 @@
+"""Stereo calibration, rectification and depth-to-disparity conversion."""

@@ -1,0 +1,1 @@
+"""Colour maps, figures and the HTML report."""
