@@ -1,0 +1,53 @@
+"""NumPy ``.npy`` arrays, with this package's errors and atomic writes (no pickles)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from transpec3d.errors import InputError
+from transpec3d.io.atomic import atomic_path
+
+__all__ = ["read_npy", "write_npy"]
+
+
+def write_npy(path: str | os.PathLike, array) -> None:
+    """Write an array as ``.npy``, atomically (exactly at `path`: no suffix is added).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Destination.
+    array : array_like
+        Any non-object array.
+    """
+    array = np.asanyarray(array)
+    if array.dtype.hasobject:
+        raise ValueError("write_npy stores plain arrays, not object arrays")
+    with atomic_path(path) as tmp, open(tmp, "wb") as file:
+        np.save(file, array, allow_pickle=False)
+
+
+def read_npy(path: str | os.PathLike) -> np.ndarray:
+    """Read a ``.npy`` array.
+
+    Raises
+    ------
+    InputError
+        Missing file, not a ``.npy`` file (an ``.npz`` archive included), pickled objects,
+        or truncated data.
+    """
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as file:
+            if file.read(6) != b"\x93NUMPY":
+                raise InputError(path, "not a NumPy .npy file (bad magic bytes)")
+            file.seek(0)
+            return np.load(file, allow_pickle=False)
+    except FileNotFoundError:
+        raise InputError(path, "no such file") from None
+    except IsADirectoryError:
+        raise InputError(path, "is a directory, not a .npy file") from None
+    except (ValueError, EOFError, OSError) as error:
+        raise InputError(path, f"cannot read the .npy array (damaged or truncated?): {error}") from None

@@ -1,0 +1,114 @@
+"""PFM images (Middlebury's float format): ``Pf`` grey or ``PF`` colour, float32.
+
+The header is ``Pf``/``PF``, width and height, and a scale whose sign gives the byte order
+(negative: little endian; its magnitude is not used). Rows are stored bottom to top. Invalid
+pixels are +inf in the file and NaN in memory.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+
+import numpy as np
+
+from transpec3d.errors import InputError
+from transpec3d.io.atomic import atomic_path
+
+__all__ = ["PfmError", "read_pfm", "write_pfm"]
+
+# Three header fields after the magic; one whitespace byte separates the scale from the data.
+_HEADER = re.compile(rb"(P[Ff])\s+(\d+)\s+(\d+)\s+([-+0-9.eEinfINFaA]+)\s")
+
+
+class PfmError(InputError):
+    """A PFM file that cannot be read."""
+
+
+def read_pfm(path: str | os.PathLike) -> np.ndarray:
+    """Read a PFM image.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        PFM file.
+
+    Returns
+    -------
+    numpy.ndarray
+        float32, shape (H, W) for ``Pf`` or (H, W, 3) for ``PF``, rows top to bottom, NaN
+        where the file holds +inf.
+
+    Raises
+    ------
+    PfmError
+        Missing file, bad header, zero or non-finite scale, or data that is not exactly
+        ``W * H * channels`` float32 values.
+    """
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as file:
+            data = file.read()
+    except FileNotFoundError:
+        raise PfmError(path, "no such file") from None
+    except IsADirectoryError:
+        raise PfmError(path, "is a directory, not a PFM file") from None
+    if not data:
+        raise PfmError(path, "empty file, expected a PFM header")
+    if data[:2] not in (b"Pf", b"PF"):
+        raise PfmError(path, "not a PFM file (it does not start with 'Pf' or 'PF')")
+    match = _HEADER.match(data[:256])
+    if match is None:
+        raise PfmError(path, "bad PFM header: expected 'Pf|PF', width, height and scale")
+    magic, width, height, scale_text = match.groups()
+    width, height = int(width), int(height)
+    try:
+        scale = float(scale_text)
+    except ValueError:
+        raise PfmError(path, f"bad PFM scale {scale_text.decode()!r}") from None
+    if scale == 0 or not np.isfinite(scale):
+        raise PfmError(path, f"PFM scale must be a non-zero number (its sign gives the byte order), got {scale}")
+    channels = 3 if magic == b"PF" else 1
+    expected = width * height * channels * 4
+    available = len(data) - match.end()
+    if available != expected:
+        problem = "truncated PFM data" if available < expected else "extra bytes after the PFM data"
+        raise PfmError(
+            path, f"{problem}: a {width}x{height}x{channels} image needs {expected} bytes, found {available}"
+        )
+    dtype = np.dtype("<f4" if scale < 0 else ">f4")
+    pixels = np.frombuffer(data, dtype, width * height * channels, match.end())
+    shape = (height, width, 3) if channels == 3 else (height, width)
+    image = pixels.reshape(shape)[::-1].astype(np.float32)
+    image[image == np.inf] = np.nan
+    return image
+
+
+def write_pfm(path: str | os.PathLike, image, *, little_endian: bool = True) -> None:
+    """Write a float image as PFM, atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Destination.
+    image : array_like
+        Shape (H, W) (written as ``Pf``) or (H, W, 3) (``PF``), rows top to bottom; cast to
+        float32. NaN is written as +inf.
+    little_endian : bool, optional
+        Byte order of the data; the scale is written as -1.0 (little) or 1.0 (big).
+    """
+    image = np.asarray(image)
+    if image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    if not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 3)):
+        raise ValueError(f"a PFM image has shape (H, W) or (H, W, 3), got {image.shape}")
+    if image.dtype.kind not in "fiub":
+        raise ValueError(f"a PFM image must be numeric, got {image.dtype}")
+    height, width = image.shape[:2]
+    pixels = image[::-1].astype("<f4" if little_endian else ">f4")
+    pixels[np.isnan(pixels)] = np.inf
+    magic = "PF" if image.ndim == 3 else "Pf"
+    header = f"{magic}\n{width} {height}\n{-1.0 if little_endian else 1.0}\n".encode("ascii")
+    with atomic_path(path) as tmp, open(tmp, "wb") as file:
+        file.write(header)
+        pixels.tofile(file)
