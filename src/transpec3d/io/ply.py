@@ -410,6 +410,7 @@ def _row_list_counts(path, buffer, offset, element, endian) -> dict[str, int]:
                 raise PlyError(path, f"negative list length {count} in element {element.name!r}")
             counts[p.name] = count
             offset += p.count_dtype.itemsize + count * p.dtype.itemsize
+            _need(path, buffer, offset, element)
         else:
             offset += p.dtype.itemsize
     return counts
