@@ -1,0 +1,231 @@
+"""Numba kernels of the ray caster: the first hit of a ray with a set of packed primitives.
+
+A packed primitive ``i`` has a ``kind`` (see :mod:`transpec3d.sim.scene`), a world-to-local
+transform ``to_local[i]`` (4, 4, rigid) and ``params[i]`` (8,): the shape parameters in
+``params[i, :4]`` and a world-frame bounding sphere ``(cx, cy, cz, radius)`` in
+``params[i, 4:]`` (radius <= 0: unbounded). Ray parameters ``t`` are in units of the
+direction's length (mm for unit directions). Normals point out of the material.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+_SPHERE, _CONE, _DISC, _BOX, _PLANE = 0, 1, 2, 3, 4
+_MISS = (math.inf, 0.0, 0.0, 0.0)
+
+
+@njit(cache=True)
+def _quadratic_roots(a, b, c):
+    """Real roots (small, large) of ``a t² + 2 b t + c = 0``; NaN when there are none."""
+    if abs(a) < 1e-14:
+        if abs(b) < 1e-300:
+            return math.nan, math.nan
+        root = -c / (2.0 * b)
+        return root, root
+    disc = b * b - a * c
+    if disc < 0.0:
+        return math.nan, math.nan
+    q = -(b + math.copysign(math.sqrt(disc), b))
+    if q == 0.0:
+        return 0.0, 0.0
+    t1 = q / a
+    t2 = c / q
+    if t1 > t2:
+        return t2, t1
+    return t1, t2
+
+
+@njit(cache=True)
+def _sphere(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
+    r = p[0]
+    t1, t2 = _quadratic_roots(dx * dx + dy * dy + dz * dz, ox * dx + oy * dy + oz * dz,
+                              ox * ox + oy * oy + oz * oz - r * r)
+    for t in (t1, t2):
+        if t_min < t < t_max and oz + t * dz >= p[2]:
+            s = p[1] / r
+            return t, s * (ox + t * dx), s * (oy + t * dy), s * (oz + t * dz)
+    return _MISS
+
+
+@njit(cache=True)
+def _cone(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
+    r0, r1, height, sign = p[0], p[1], p[2], p[3]
+    slope = (r1 - r0) / height
+    q = r0 + slope * oz
+    qd = slope * dz
+    t1, t2 = _quadratic_roots(dx * dx + dy * dy - qd * qd, ox * dx + oy * dy - q * qd,
+                              ox * ox + oy * oy - q * q)
+    for t in (t1, t2):
+        if t_min < t < t_max:
+            z = oz + t * dz
+            if 0.0 <= z <= height:
+                x = ox + t * dx
+                y = oy + t * dy
+                nz = -slope * (r0 + slope * z)
+                norm = math.sqrt(x * x + y * y + nz * nz)
+                if norm > 0.0:
+                    s = sign / norm
+                    return t, s * x, s * y, s * nz
+    return _MISS
+
+
+@njit(cache=True)
+def _disc(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
+    if dz == 0.0:
+        return _MISS
+    t = -oz / dz
+    if t_min < t < t_max:
+        x = ox + t * dx
+        y = oy + t * dy
+        rho2 = x * x + y * y
+        if p[0] * p[0] <= rho2 <= p[1] * p[1]:
+            return t, 0.0, 0.0, p[2]
+    return _MISS
+
+
+@njit(cache=True)
+def _plane(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
+    if dz == 0.0:
+        return _MISS
+    t = -oz / dz
+    if t_min < t < t_max:
+        if p[0] > 0.0 and abs(ox + t * dx) > p[0]:
+            return _MISS
+        if p[1] > 0.0 and abs(oy + t * dy) > p[1]:
+            return _MISS
+        return t, 0.0, 0.0, p[2]
+    return _MISS
+
+
+@njit(cache=True)
+def _slab(o, d, half):
+    """Entry and exit parameters of the slab |x| <= half; (inf, -inf) when missed."""
+    if d == 0.0:
+        if abs(o) > half:
+            return math.inf, -math.inf
+        return -math.inf, math.inf
+    t1 = (-half - o) / d
+    t2 = (half - o) / d
+    if t1 > t2:
+        return t2, t1
+    return t1, t2
+
+
+@njit(cache=True)
+def _box(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
+    near_x, far_x = _slab(ox, dx, p[0])
+    near_y, far_y = _slab(oy, dy, p[1])
+    near_z, far_z = _slab(oz, dz, p[2])
+    t_near = max(near_x, near_y, near_z)
+    t_far = min(far_x, far_y, far_z)
+    if t_near > t_far:
+        return _MISS
+    if t_min < t_near < t_max:
+        # entering face: its outward normal opposes the ray
+        s = -p[3]
+        if t_near == near_x:
+            return t_near, s * math.copysign(1.0, dx), 0.0, 0.0
+        if t_near == near_y:
+            return t_near, 0.0, s * math.copysign(1.0, dy), 0.0
+        return t_near, 0.0, 0.0, s * math.copysign(1.0, dz)
+    if t_min < t_far < t_max:
+        s = p[3]
+        if t_far == far_x:
+            return t_far, s * math.copysign(1.0, dx), 0.0, 0.0
+        if t_far == far_y:
+            return t_far, 0.0, s * math.copysign(1.0, dy), 0.0
+        return t_far, 0.0, 0.0, s * math.copysign(1.0, dz)
+    return _MISS
+
+
+@njit(cache=True)
+def _intersect(kind, p, ox, oy, oz, dx, dy, dz, t_min, t_max):
+    if kind == _SPHERE:
+        return _sphere(p, ox, oy, oz, dx, dy, dz, t_min, t_max)
+    if kind == _CONE:
+        return _cone(p, ox, oy, oz, dx, dy, dz, t_min, t_max)
+    if kind == _DISC:
+        return _disc(p, ox, oy, oz, dx, dy, dz, t_min, t_max)
+    if kind == _BOX:
+        return _box(p, ox, oy, oz, dx, dy, dz, t_min, t_max)
+    if kind == _PLANE:
+        return _plane(p, ox, oy, oz, dx, dy, dz, t_min, t_max)
+    return _MISS
+
+
+@njit(cache=True)
+def first_hit(ox, oy, oz, dx, dy, dz, t_min, kind, to_local, params):
+    """First intersection beyond `t_min` of the ray ``o + t d`` with the packed primitives.
+
+    Parameters
+    ----------
+    ox, oy, oz, dx, dy, dz : float
+        Ray origin and direction in the world frame (any non-zero length).
+    t_min : float
+        Hits at ``t <= t_min`` are ignored (a small positive value for secondary rays).
+    kind : int32 (M,)
+    to_local : float64 (M, 4, 4)
+    params : float64 (M, 8)
+
+    Returns
+    -------
+    t, nx, ny, nz, index
+        Ray parameter (inf on a miss), unit world normal out of the material, and the
+        primitive index (-1 on a miss).
+    """
+    best_t = math.inf
+    best = -1
+    bx = 0.0
+    by = 0.0
+    bz = 0.0
+    dd = dx * dx + dy * dy + dz * dz
+    for i in range(kind.shape[0]):
+        radius = params[i, 7]
+        if radius > 0.0:
+            cx = params[i, 4] - ox
+            cy = params[i, 5] - oy
+            cz = params[i, 6] - oz
+            along = (cx * dx + cy * dy + cz * dz) / dd
+            miss2 = cx * cx + cy * cy + cz * cz - along * along * dd
+            if miss2 > radius * radius:
+                continue
+            half = math.sqrt((radius * radius - miss2) / dd)
+            if along + half <= t_min or along - half >= best_t:
+                continue
+        m = to_local[i]
+        lox = m[0, 0] * ox + m[0, 1] * oy + m[0, 2] * oz + m[0, 3]
+        loy = m[1, 0] * ox + m[1, 1] * oy + m[1, 2] * oz + m[1, 3]
+        loz = m[2, 0] * ox + m[2, 1] * oy + m[2, 2] * oz + m[2, 3]
+        ldx = m[0, 0] * dx + m[0, 1] * dy + m[0, 2] * dz
+        ldy = m[1, 0] * dx + m[1, 1] * dy + m[1, 2] * dz
+        ldz = m[2, 0] * dx + m[2, 1] * dy + m[2, 2] * dz
+        t, nx, ny, nz = _intersect(kind[i], params[i], lox, loy, loz, ldx, ldy, ldz,
+                                   t_min, best_t)
+        if t < best_t:
+            best_t = t
+            best = i
+            # local to world for a normal: the transpose of the world-to-local rotation
+            bx = m[0, 0] * nx + m[1, 0] * ny + m[2, 0] * nz
+            by = m[0, 1] * nx + m[1, 1] * ny + m[2, 1] * nz
+            bz = m[0, 2] * nx + m[1, 2] * ny + m[2, 2] * nz
+    return best_t, bx, by, bz, best
+
+
+@njit(cache=True, parallel=True)
+def cast_rays_kernel(origins, directions, t_min, kind, to_local, params, t_out, normals_out,
+                     index_out):
+    """:func:`first_hit` for every ray (N,) in parallel, into preallocated outputs."""
+    for r in prange(origins.shape[0]):
+        t, nx, ny, nz, index = first_hit(
+            origins[r, 0], origins[r, 1], origins[r, 2],
+            directions[r, 0], directions[r, 1], directions[r, 2],
+            t_min, kind, to_local, params)
+        t_out[r] = t
+        normals_out[r, 0] = nx
+        normals_out[r, 1] = ny
+        normals_out[r, 2] = nz
+        index_out[r] = index
+

@@ -1,0 +1,261 @@
+"""Ray casting against a packed analytic scene, and the rays of the rig's cameras.
+
+:func:`pack_scene` turns a :class:`~transpec3d.sim.scene.Scene` at a table angle into flat
+arrays in wcs (objects moved by the table motion ``M(α)`` about the true axis, the
+background left where it is), which the numba kernels of :mod:`._trace_kernel` read;
+:func:`cast_rays` finds the first surface each ray meets; :func:`camera_rays` makes one ray
+per pixel centre of a raw (distorted) or a rectified camera.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from transpec3d.geometry.transform import invert_transform
+from transpec3d.rig.chain import table_motion
+from transpec3d.sim._trace_kernel import cast_rays_kernel, first_hit  # noqa: F401  (API)
+from transpec3d.sim.scene import SHAPE_PARAMS, Material, Scene, SceneObject
+
+__all__ = ["Hits", "PackedScene", "camera_rays", "cast_rays", "first_hit", "pack_scene",
+           "pack_objects"]
+
+
+@dataclass(frozen=True, eq=False)
+class PackedScene:
+    """A scene at one table angle as flat arrays in wcs, for the numba kernels.
+
+    Attributes
+    ----------
+    kind : int32 (M,)
+        Primitive kinds (``SPHERE`` … ``PLANE``).
+    to_local : float64 (M, 4, 4)
+        World (wcs) to primitive-local transforms.
+    params : float64 (M, 8)
+        Shape parameters (``[:, :4]``) and world bounding spheres (``[:, 4:]``).
+    material : int32 (M,)
+        Row of each primitive in the material table below.
+    instance : int32 (M,)
+        1-based index of the primitive's object in ``object_ids``; 0 for the background.
+    to_object : float64 (M, 4, 4)
+        World to the primitive's object frame, which turns with the object (texture
+        coordinates stick to the surface).
+    materials : tuple of Material
+        The material table.
+    material_code, refractive_index, albedo, texture_seed, texture_scale_mm, roughness,
+    absorption_per_mm : ndarray (K,)
+        The material table as arrays (codes int32, seeds int64, the rest float64).
+    object_ids : tuple of str
+        Catalog id of each instance 1, 2, ….
+    table_angle_deg : float
+        The table angle the objects were turned to.
+    motion : float64 (4, 4)
+        The table motion ``M(α)`` in wcs.
+    """
+
+    kind: np.ndarray
+    to_local: np.ndarray
+    params: np.ndarray
+    material: np.ndarray
+    instance: np.ndarray
+    to_object: np.ndarray
+    materials: tuple[Material, ...]
+    material_code: np.ndarray
+    refractive_index: np.ndarray
+    albedo: np.ndarray
+    texture_seed: np.ndarray
+    texture_scale_mm: np.ndarray
+    roughness: np.ndarray
+    absorption_per_mm: np.ndarray
+    object_ids: tuple[str, ...]
+    table_angle_deg: float
+    motion: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Hits:
+    """First hits of N rays.
+
+    Attributes
+    ----------
+    t : float64 (N,)
+        Ray parameter (mm along unit directions); inf where the ray hit nothing.
+    points : float64 (N, 3)
+        Hit points in wcs; NaN on a miss.
+    normals : float64 (N, 3)
+        Unit normals out of the material; 0 on a miss.
+    primitive : int32 (N,)
+        Packed primitive index; -1 on a miss.
+    instance : int32 (N,)
+        Object instance (1-based), 0 for the background, -1 on a miss.
+    material : int32 (N,)
+        Row in the packed material table; -1 on a miss.
+    code : int32 (N,)
+        Material code (1 diffuse … 6 thin_film); 0 on a miss.
+    """
+
+    t: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+    primitive: np.ndarray
+    instance: np.ndarray
+    material: np.ndarray
+    code: np.ndarray
+
+    @property
+    def valid(self) -> np.ndarray:
+        """Boolean (N,): the ray hit a surface."""
+        return self.primitive >= 0
+
+
+def pack_scene(scene: Scene, table_angle_deg: float, rig_truth) -> PackedScene:
+    """Pack `scene` with its objects turned to `table_angle_deg` (degrees).
+
+    Parameters
+    ----------
+    scene : Scene
+    table_angle_deg : float
+        0 for sensor1's scan, ``scene.table_angle_deg`` for sensor2's images.
+    rig_truth : transpec3d.rig.model.Rig
+        The true rig; its turning axis moves the objects. The background is lab-fixed.
+    """
+    motion = table_motion(rig_truth.axis.point, rig_truth.axis.direction, table_angle_deg)
+    return pack_objects(scene.objects, scene.background, motion,
+                        table_angle_deg=float(table_angle_deg))
+
+
+def pack_objects(objects: list[SceneObject], background: SceneObject | None,
+                 motion: np.ndarray, *, table_angle_deg: float = 0.0) -> PackedScene:
+    """Pack objects moved by `motion` (4, 4, wcs) and an unmoved `background`.
+
+    The building block of :func:`pack_scene`; specimens use it directly.
+    """
+    placed = [(obj, motion @ obj.pose, index) for index, obj in enumerate(objects, start=1)]
+    if background is not None:
+        placed.append((background, background.pose, 0))
+    materials: list[Material] = []
+    rows = []
+    for obj, T_object_to_wcs, instance in placed:
+        if obj.material not in materials:
+            materials.append(obj.material)
+        material_row = materials.index(obj.material)
+        T_wcs_to_object = invert_transform(T_object_to_wcs)
+        for primitive in obj.primitives:
+            T_local_to_wcs = T_object_to_wcs @ primitive.pose
+            centre, radius = primitive.bounding_sphere()
+            bounds = [*(T_object_to_wcs[:3, :3] @ centre + T_object_to_wcs[:3, 3]), radius]
+            shape = list(primitive.params) + [0.0] * (SHAPE_PARAMS - len(primitive.params))
+            rows.append((primitive.kind, invert_transform(T_local_to_wcs), shape + bounds,
+                         material_row, instance, T_wcs_to_object))
+    count = len(rows)
+
+    def column(i, dtype, shape):
+        return np.array([row[i] for row in rows], dtype=dtype).reshape((count, *shape))
+
+    def table(attribute, dtype):
+        return np.array([getattr(m, attribute) for m in materials], dtype=dtype)
+
+    return PackedScene(
+        kind=column(0, np.int32, ()), to_local=column(1, float, (4, 4)),
+        params=column(2, float, (2 * SHAPE_PARAMS,)), material=column(3, np.int32, ()),
+        instance=column(4, np.int32, ()), to_object=column(5, float, (4, 4)),
+        materials=tuple(materials), material_code=table("code", np.int32),
+        refractive_index=table("refractive_index", float), albedo=table("albedo", float),
+        texture_seed=table("texture_seed", np.int64),
+        texture_scale_mm=table("texture_scale_mm", float),
+        roughness=table("roughness", float),
+        absorption_per_mm=table("absorption_per_mm", float),
+        object_ids=tuple(obj.id for obj in objects), table_angle_deg=float(table_angle_deg),
+        motion=np.asarray(motion, dtype=float))
+
+
+def cast_rays(packed: PackedScene, origins: np.ndarray, directions: np.ndarray, *,
+              t_min: float = 0.0, opaque_skip_codes=()) -> Hits:
+    """First surface hit of each ray.
+
+    Parameters
+    ----------
+    packed : PackedScene
+    origins, directions : ndarray (N, 3)
+        Rays in wcs; directions are normalised here, so ``t`` is in mm.
+    t_min : float
+        Ignore hits closer than this (mm).
+    opaque_skip_codes : iterable of int
+        Material codes whose surfaces the rays pass through unseen (sensor1 passes
+        through thin film, code 6).
+
+    Returns
+    -------
+    Hits
+    """
+    origins = np.ascontiguousarray(origins, dtype=float).reshape(-1, 3)
+    directions = np.asarray(directions, dtype=float).reshape(-1, 3)
+    directions = np.ascontiguousarray(
+        directions / np.linalg.norm(directions, axis=1, keepdims=True))
+    if origins.shape != directions.shape:
+        raise ValueError(f"origins {origins.shape} and directions {directions.shape} differ")
+    skip = np.isin(packed.material_code[packed.material], list(opaque_skip_codes))
+    kept = np.flatnonzero(~skip).astype(np.int32)
+    n = origins.shape[0]
+    t = np.empty(n)
+    normals = np.empty((n, 3))
+    index = np.empty(n, dtype=np.int32)
+    cast_rays_kernel(origins, directions, float(t_min), packed.kind[kept],
+                     np.ascontiguousarray(packed.to_local[kept]),
+                     np.ascontiguousarray(packed.params[kept]), t, normals, index)
+    hit = index >= 0
+    primitive = np.full(n, -1, dtype=np.int32)
+    primitive[hit] = kept[index[hit]]
+    material = np.full(n, -1, dtype=np.int32)
+    material[hit] = packed.material[primitive[hit]]
+    instance = np.full(n, -1, dtype=np.int32)
+    instance[hit] = packed.instance[primitive[hit]]
+    code = np.zeros(n, dtype=np.int32)
+    code[hit] = packed.material_code[material[hit]]
+    points = np.full((n, 3), np.nan)
+    points[hit] = origins[hit] + t[hit, None] * directions[hit]
+    return Hits(t=t, points=points, normals=normals, primitive=primitive, instance=instance,
+                material=material, code=code)
+
+
+def camera_rays(K: np.ndarray, D, size, T_cam_to_wcs: np.ndarray, *,
+                rectified_R: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """One ray per pixel centre of a camera, in wcs, row by row (index ``y * W + x``).
+
+    Parameters
+    ----------
+    K : ndarray (3, 3)
+        Camera matrix of the image; for a rectified view ``P[:, :3]`` (P1 or P2).
+    D : array-like or None
+        Distortion coefficients of a raw camera (OpenCV order); ignored when rectified.
+    size : (W, H)
+        Image size (px). Pixel (0, 0)'s centre is at (0.0, 0.0).
+    T_cam_to_wcs : ndarray (4, 4)
+        Pose of the (unrectified) camera in wcs.
+    rectified_R : ndarray (3, 3), optional
+        Rectifying rotation (R1 or R2) of a rectified view: ``p_rect = R · p_cam``.
+
+    Returns
+    -------
+    origins, directions : ndarray (W·H, 3)
+        The camera centre repeated, and unit directions.
+    """
+    width, height = (int(v) for v in size)
+    xs, ys = np.meshgrid(np.arange(width, dtype=float), np.arange(height, dtype=float))
+    pixels = np.column_stack([xs.ravel(), ys.ravel()])
+    K = np.asarray(K, dtype=float)
+    if rectified_R is not None:
+        local = np.column_stack([pixels, np.ones(len(pixels))]) @ np.linalg.inv(K).T
+        local = local @ np.asarray(rectified_R, dtype=float)  # Rᵀ applied to row vectors
+    else:
+        coefficients = np.zeros(5) if D is None else np.asarray(D, dtype=float).ravel()
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-12)
+        normalised = cv2.undistortPointsIter(pixels.reshape(-1, 1, 2), K, coefficients,
+                                             None, None, criteria).reshape(-1, 2)
+        local = np.column_stack([normalised, np.ones(len(normalised))])
+    directions = local @ T_cam_to_wcs[:3, :3].T
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    origins = np.repeat(T_cam_to_wcs[None, :3, 3], len(directions), axis=0)
+    return np.ascontiguousarray(origins), np.ascontiguousarray(directions)
