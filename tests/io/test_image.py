@@ -1,0 +1,51 @@
+import numpy as np
+import pytest
+
+from transpec3d.errors import InputError
+from transpec3d.io.image import read_image, write_image
+
+
+@pytest.mark.parametrize(
+    "image",
+    [
+        np.arange(12, dtype=np.uint8).reshape(3, 4),
+        np.arange(36, dtype=np.uint8).reshape(3, 4, 3),
+        np.arange(12, dtype=np.uint16).reshape(3, 4) * 5000,
+        np.arange(48, dtype=np.uint16).reshape(3, 4, 4) * 1000,
+    ],
+)
+def test_png_round_trip_keeps_depth_and_channels(tmp_path, image):
+    path = tmp_path / "i.png"
+    write_image(path, image)
+    back = read_image(path)
+    assert back.dtype == image.dtype
+    np.testing.assert_array_equal(back, image)
+    assert [p.name for p in tmp_path.iterdir()] == ["i.png"]
+
+
+def test_colour_decoding_expands_grey(tmp_path):
+    write_image(tmp_path / "g.png", np.full((2, 3), 7, np.uint8))
+    colour = read_image(tmp_path / "g.png", unchanged=False)
+    assert colour.shape == (2, 3, 3) and np.all(colour == 7)
+
+
+def test_read_errors(tmp_path):
+    with pytest.raises(InputError, match="no such file"):
+        read_image(tmp_path / "none.png")
+    (tmp_path / "empty.png").write_bytes(b"")
+    with pytest.raises(InputError, match="empty"):
+        read_image(tmp_path / "empty.png")
+    (tmp_path / "junk.png").write_bytes(b"not an image at all")
+    with pytest.raises(InputError, match="junk.png: not an image"):
+        read_image(tmp_path / "junk.png")
+
+
+@pytest.mark.parametrize(
+    ("image", "name"),
+    [(np.zeros((2, 2), np.float32), "f.png"), (np.zeros((2, 2, 2), np.uint8), "c.png"),
+     (np.zeros((2, 2), np.uint8), "x.unknownformat")],
+)  # fmt: skip
+def test_write_errors_leave_nothing(tmp_path, image, name):
+    with pytest.raises(ValueError):
+        write_image(tmp_path / name, image)
+    assert list(tmp_path.iterdir()) == []
