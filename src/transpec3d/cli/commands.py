@@ -1,3 +1,4 @@
 """Imports every command module so that each registers itself on the group."""
 
 # One line per command module; each module decorates its command with ``@cli.command``.
+from transpec3d.cli import evaluate  # noqa: F401

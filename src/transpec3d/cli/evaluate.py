@@ -1,0 +1,94 @@
+"""``transpec3d evaluate``: score a stereo method on a data set, or one prediction file."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import click
+
+from transpec3d.cli import cli
+from transpec3d.errors import TranspecError
+
+_TABLE_METRICS = (("density", "dens %"), ("mae", "EPE"), ("rmse", "RMSE"), ("bad_1", "bad-1"),
+                  ("bad_2", "bad-2"), ("bad_3", "bad-3"), ("d1", "D1"), ("a95", "A95"))
+
+
+@cli.command("evaluate")
+@click.argument("dataset", required=False, type=click.Path(file_okay=False))
+@click.option("--method", type=click.Choice(["sgbm", "bm"]), help="Built-in baseline (OpenCV).")
+@click.option("--predictions", type=click.Path(), help="Folder scenes/<id>/disp0_<kk>.{pfm,npy,png}.")
+@click.option("--split", help="Only the scenes of this split.")
+@click.option("--resolution", type=click.Choice(["full", "half", "quarter"]), default="full", show_default=True)
+@click.option("--missing", type=click.Choice(["bad", "fill", "ignore"]), default="bad", show_default=True,
+              help="Missing predictions: bad (Middlebury), fill (KITTI background interpolation), ignore.")
+@click.option("-o", "--out", type=click.Path(), help="Results folder [DATASET/evaluation/<method>_<resolution>].")
+@click.option("--png-scale", type=float, help="Value scale of grey+alpha PNG predictions without a scale chunk.")
+@click.option("--gt", "gt_path", type=click.Path(), help="Score one pair: ground-truth file ...")
+@click.option("--pred", "pred_path", type=click.Path(), help="... and prediction file.")
+@click.option("--json", "as_json", is_flag=True, help="With --gt/--pred: print JSON to stdout.")
+def evaluate_command(dataset, method, predictions, split, resolution, missing, out, png_scale, gt_path,
+                     pred_path, as_json):
+    """Score a method on DATASET (tables printed, JSON and CSV written), or one --gt/--pred pair."""
+    if gt_path or pred_path:
+        if not (gt_path and pred_path) or dataset or method or predictions:
+            raise TranspecError("score a pair with both --gt and --pred, and no DATASET, --method or --predictions")
+        from transpec3d.pipeline.evaluate import evaluate_pair
+
+        result = evaluate_pair(gt_path, pred_path, missing=missing, png_scale=png_scale)
+        if as_json:
+            click.echo(json.dumps(result, indent=2))
+        else:
+            _print_pair(result)
+        return
+    if dataset is None:
+        raise TranspecError("give a DATASET with --method or --predictions, or --gt and --pred")
+    from transpec3d.pipeline.evaluate import evaluate_dataset, summary_rows
+
+    results = evaluate_dataset(dataset, method=method, predictions=predictions, split=split,
+                               resolution=resolution, missing=missing, out=out, png_scale=png_scale)
+    _print_table(results, summary_rows(results))
+
+
+def _format(value) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    if value == "inf" or (isinstance(value, float) and math.isinf(value)):
+        return "inf"
+    return f"{value:.2f}"
+
+
+def _print_table(results: dict, rows: list[dict]) -> None:
+    from rich import box
+    from rich.console import Console
+    from rich.table import Table
+
+    probe = Console()
+    console = Console(width=None if probe.is_terminal else 132)
+    title = (f"{results['method']['name']}, {results['resolution']} resolution; "
+             f"missing: {results['missing']} = {results['missing_description']}")
+    by_class = [row for row in rows if row["group"] == "all"]
+    by_group = [row for row in rows if row["group"] != "all" and row["region"] in ("all", "ToM", "other")]
+    for heading, selected in (("by material class", by_class), ("by split and category", by_group)):
+        if not selected:
+            continue
+        table = Table(title=f"{title} — {heading}", box=box.SIMPLE_HEAD, padding=(0, 1),
+                      caption="pooled over pixels; EPE, RMSE, A95 in px; density, bad-t, D1 in %")
+        for column in ("group", "region", "images"):
+            table.add_column(column)
+        for _, heading_text in _TABLE_METRICS:
+            table.add_column(heading_text, justify="right")
+        for row in selected:
+            group = row["group"] if row["group"] == "all" else f"{row['group']}={row['key']}"
+            table.add_row(group, row["region"], str(row["n_images"]),
+                          *(_format(row[name]) for name, _ in _TABLE_METRICS))
+        console.print(table)
+    console.print(f"{len(results['images'])} images in {results['seconds']:.1f} s; "
+                  f"results: {results['out_dir']}/results.json, results.csv")
+
+
+def _print_pair(result: dict) -> None:
+    metrics = result["metrics"]
+    click.echo(f"missing predictions: {result['missing']} ({result['missing_description']})")
+    for name, value in metrics.items():
+        click.echo(f"{name:>8}  {value if name == 'n_pixels' else _format(value)}")

@@ -1,0 +1,468 @@
+"""Score a stereo method on a data set, or one prediction against one ground truth.
+
+A method is a built-in baseline (``sgbm``, ``bm``: :mod:`transpec3d.stereo.matching`) or a
+predictions folder that mirrors the data set: ``DIR/scenes/<id>/disp0_<kk>.pfm`` (or
+``.npy``, or a 16-bit PNG: grey + alpha with a scale, or KITTI grey ×256), one per scene
+and lighting kk, left-view disparity in pixels, at the evaluated resolution or at full
+resolution (then downsampled like the ground truth).
+
+Each image (scene × lighting) is scored on its valid ground truth, in regions: ``all``,
+and, when the scene has ``materials0.png``, ``ToM`` (Booster's transparent-or-mirror class,
+:data:`~transpec3d.dataset.layout.TOM_CODES`), ``other`` (diffuse) and each ToM material
+on its own (``transparent``, ``specular``...). Images are then grouped: ``all``, ``split``, ``category`` (top), ``subcategory``
+(top/sub) and ``scene``; each group and region is reported pooled over pixels and as the
+mean over images.
+
+Results go to ``DATASET/evaluation/<method>_<resolution>[_<split>]/`` unless another folder
+is given: ``results.json`` (everything; ``inf`` is written as the string ``"inf"`` and NaN
+as ``null``), ``results.csv`` (one row per group, region and aggregation, plus one per
+image and region) and ``previews/`` (colourised prediction and error map of each scene's
+first lighting, at most 640 px wide), which ``transpec3d report`` shows.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime
+import io
+import json
+import math
+import os
+import re
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from transpec3d import __version__
+from transpec3d.dataset import layout
+from transpec3d.errors import InputError, TranspecError
+from transpec3d.io.atomic import write_text_atomic
+from transpec3d.metrics import disparity as metrics
+
+RESOLUTIONS = {"full": 1, "half": 2, "quarter": 4}
+PREDICTION_SUFFIXES = (".pfm", ".npy", ".png")
+RESULTS_JSON = "results.json"
+RESULTS_CSV = "results.csv"
+EVALUATION_DIR = "evaluation"
+GROUPS = ("all", "split", "category", "subcategory", "scene")
+RESULTS_FORMAT_VERSION = 1
+
+
+def evaluate_dataset(root: str | os.PathLike, *, method: str | None = None,
+                     predictions: str | os.PathLike | None = None, split: str | None = None,
+                     resolution: str = "full", missing: str = "bad", out: str | os.PathLike | None = None,
+                     png_scale: float | None = None) -> dict:
+    """Evaluate a built-in method or a predictions folder on a data set and write the results.
+
+    Parameters
+    ----------
+    root : str or os.PathLike
+        Data-set folder (``dataset.json``).
+    method : {"sgbm", "bm"}, optional
+        Built-in baseline; exactly one of `method` and `predictions`.
+    predictions : str or os.PathLike, optional
+        Predictions folder mirroring the data set.
+    split : str, optional
+        Only the scenes of this split (the manifest's ``split`` field).
+    resolution : {"full", "half", "quarter"}
+    missing : {"bad", "fill", "ignore"}
+        Missing-prediction policy (:mod:`transpec3d.metrics.disparity`).
+    out : str or os.PathLike, optional
+        Results folder; default ``DATASET/evaluation/<method>_<resolution>[_<split>]``.
+    png_scale : float, optional
+        Value scale of grey + alpha PNG predictions that carry no scale chunk.
+
+    Returns
+    -------
+    dict
+        The contents of ``results.json`` with ``out_dir`` added.
+
+    Raises
+    ------
+    TranspecError
+        Bad arguments, an unknown split, a missing scene prediction, a prediction of the wrong
+        size or without any finite value.
+    """
+    from transpec3d.stereo import matching
+
+    root = Path(root)
+    if (method is None) == (predictions is None):
+        raise TranspecError("give exactly one of a method (sgbm, bm) and a predictions folder")
+    if method is not None and method not in matching.METHODS:
+        raise TranspecError(f"unknown method {method!r}; built-in methods: {', '.join(matching.METHODS)}")
+    factor = _resolution_factor(resolution)
+    _check_policy(missing)
+    manifest = layout.read_manifest(root)
+    scenes = _select_scenes(manifest, split, root)
+    if predictions is not None:
+        predictions = Path(predictions)
+        if not predictions.is_dir():
+            raise InputError(predictions, "predictions folder not found")
+        prediction_files = _find_all_predictions(predictions, scenes)
+        name = _safe_name(predictions.resolve().name)
+    else:
+        name = method
+    out_dir = Path(out) if out is not None else root / EVALUATION_DIR / "_".join(
+        [name, resolution] + ([split] if split else []))
+    (out_dir / "previews").mkdir(parents=True, exist_ok=True)
+
+    groups: dict[tuple[str, str, str], dict] = defaultdict(lambda: {"stats": metrics.ErrorStats.empty(), "images": []})
+    images, previews = [], []
+    started = time.perf_counter()
+    for entry in scenes:
+        truth = _load_truth(root, entry, factor)
+        for index, lighting in enumerate(entry.lightings):
+            t0 = time.perf_counter()
+            if method is not None:
+                pred, parameters = _run_builtin(root, entry, lighting, method, factor, truth["calib"])
+                source = None
+            else:
+                source = prediction_files[(entry.id, lighting)]
+                pred, parameters = _read_prediction_for(source, truth, resolution, png_scale), None
+            seconds = time.perf_counter() - t0
+            errors, predicted = metrics.pixel_errors(truth["gt"], pred, missing)
+            record = {"scene": entry.id, "lighting": lighting, "split": entry.split,
+                      "category": entry.category, "seconds": seconds, "regions": {}}
+            if parameters is not None:
+                record["parameters"] = parameters
+            if source is not None:
+                record["prediction"] = str(source)
+            for region, mask in truth["regions"].items():
+                stats, scores = metrics.region_scores(errors, truth["gt"], predicted, mask)
+                if stats.n_gt == 0:
+                    continue
+                record["regions"][region] = scores
+                for key in _group_keys(entry):
+                    cell = groups[(*key, region)]
+                    cell["stats"] = cell["stats"] + stats
+                    cell["images"].append(scores)
+            images.append(record)
+            if index == 0:
+                previews.append(_write_previews(out_dir, entry, lighting, pred, errors, truth))
+    results = {
+        "format_version": RESULTS_FORMAT_VERSION,
+        "tool": {"name": "transpec3d", "version": __version__},
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "dataset": str(root.resolve()),
+        "method": {"name": name, "kind": "builtin" if method else "predictions",
+                   "source": None if predictions is None else str(predictions.resolve())},
+        "resolution": resolution,
+        "factor": factor,
+        "missing": missing,
+        "missing_description": metrics.MISSING_POLICIES[missing],
+        "split": split,
+        "metrics": metrics.metric_names(),
+        "seconds": time.perf_counter() - started,
+        "groups": [
+            {"group": group, "key": key, "region": region, "n_images": len(cell["images"]),
+             "pooled": cell["stats"].metrics(), "mean": metrics.mean_over_images(cell["images"])}
+            for (group, key, region), cell in sorted(groups.items(), key=_group_order)
+        ],
+        "images": images,
+        "previews": previews,
+    }
+    write_text_atomic(out_dir / RESULTS_JSON, json.dumps(_jsonable(results), indent=2) + "\n")
+    write_text_atomic(out_dir / RESULTS_CSV, results_csv(results))
+    results["out_dir"] = str(out_dir)
+    return results
+
+
+def evaluate_pair(gt_path: str | os.PathLike, pred_path: str | os.PathLike, *, missing: str = "bad",
+                  png_scale: float | None = None) -> dict:
+    """Score one prediction file against one ground-truth file (both any prediction format).
+
+    Returns
+    -------
+    dict
+        ``{"gt", "pred", "missing", "missing_description", "metrics"}``; metrics as
+        :func:`transpec3d.metrics.disparity.score_disparity`, JSON-ready (``"inf"``/null).
+    """
+    _check_policy(missing)
+    gt = read_disparity(gt_path, png_scale)
+    pred = read_disparity(pred_path, png_scale)
+    if pred.shape != gt.shape:
+        raise InputError(pred_path, f"prediction is {_size(pred)} but the ground truth {gt_path} is {_size(gt)}")
+    if not np.isfinite(gt).any():
+        raise InputError(gt_path, "the ground truth has no valid pixel (all NaN/inf)")
+    _check_has_values(pred_path, pred)
+    scores = metrics.score_disparity(gt, pred, missing)
+    return _jsonable({"gt": str(gt_path), "pred": str(pred_path), "missing": missing,
+                      "missing_description": metrics.MISSING_POLICIES[missing], "metrics": scores})
+
+
+def read_disparity(path: str | os.PathLike, png_scale: float | None = None) -> np.ndarray:
+    """Read a disparity map (PFM, NPY, 16-bit PNG) as float64 (H, W), NaN invalid.
+
+    PNG: grey + alpha with the ``transpec3d:scale`` chunk (or `png_scale`), or plain 16-bit
+    grey in KITTI's convention (d × 256, 0 invalid).
+    """
+    from transpec3d.io.npyio import read_npy
+    from transpec3d.io.pfm import read_pfm
+    from transpec3d.io.png16 import read_kitti_png, read_png16
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".pfm":
+        values = read_pfm(path)
+    elif suffix == ".npy":
+        values = read_npy(path)
+    elif suffix == ".png":
+        values = read_kitti_png(path) if _png_colour_type(path) == 0 else read_png16(path, png_scale)[0]
+    else:
+        raise InputError(path, f"unknown disparity format {suffix!r}; use one of {', '.join(PREDICTION_SUFFIXES)}")
+    values = np.asarray(values)
+    if values.ndim == 3 and values.shape[2] == 1:
+        values = values[:, :, 0]
+    if values.ndim != 2 or values.dtype.kind not in "fiu":
+        raise InputError(path, f"expected a single-channel disparity map, found {values.dtype} array of shape {values.shape}")
+    values = values.astype(np.float64)
+    values[~np.isfinite(values)] = np.nan
+    return values
+
+
+def find_results(root: str | os.PathLike) -> list[Path]:
+    """``results.json`` files below ``DATASET/evaluation/``, sorted by folder name."""
+    return sorted((Path(root) / EVALUATION_DIR).glob(f"*/{RESULTS_JSON}"))
+
+
+def load_results(path: str | os.PathLike) -> dict:
+    """Read a ``results.json`` (``"inf"`` strings become float inf, null NaN where numeric)."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as error:
+        raise InputError(path, f"cannot read the evaluation results ({error})") from None
+    if not isinstance(data, dict) or data.get("format_version") != RESULTS_FORMAT_VERSION:
+        raise InputError(path, "not a transpec3d evaluation results file (format_version)")
+    return _from_jsonable(data)
+
+
+def results_csv(results: dict) -> str:
+    """CSV text of the group rows (pooled and mean) and the per-image rows."""
+    names = metrics.metric_names()
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["method", "resolution", "missing", "group", "key", "region", "aggregation",
+                     "n_images", "n_pixels", *names])
+    head = [results["method"]["name"], results["resolution"], results["missing"]]
+    for row in results["groups"]:
+        for aggregation in ("pooled", "mean"):
+            values = row[aggregation]
+            writer.writerow(head + [row["group"], row["key"], row["region"], aggregation, row["n_images"],
+                                    values["n_pixels"], *(_csv_value(values[n]) for n in names)])
+    for image in results["images"]:
+        for region, values in image["regions"].items():
+            writer.writerow(head + ["image", f"{image['scene']}/{image['lighting']:02d}", region, "image", 1,
+                                    values["n_pixels"], *(_csv_value(values[n]) for n in names)])
+    return buffer.getvalue()
+
+
+def summary_rows(results: dict, groups: tuple[str, ...] = ("all", "split", "category", "subcategory"),
+                 aggregation: str = "pooled") -> list[dict]:
+    """Group rows of `results` for a printed table (scene rows left out by default)."""
+    return [{"group": row["group"], "key": row["key"], "region": row["region"], "n_images": row["n_images"],
+             **row[aggregation]} for row in results["groups"] if row["group"] in groups]
+
+
+# --- scenes and ground truth ---------------------------------------------------------------
+
+
+def _resolution_factor(resolution: str) -> int:
+    if resolution not in RESOLUTIONS:
+        raise TranspecError(f"resolution must be one of {', '.join(RESOLUTIONS)}, not {resolution!r}")
+    return RESOLUTIONS[resolution]
+
+
+def _check_policy(missing: str) -> None:
+    if missing not in metrics.MISSING_POLICIES:
+        raise TranspecError(f"missing must be one of {', '.join(metrics.MISSING_POLICIES)}, not {missing!r}")
+
+
+def _select_scenes(manifest: layout.Manifest, split: str | None, root: Path) -> list[layout.SceneEntry]:
+    if not manifest.scenes:
+        raise InputError(root / layout.MANIFEST_NAME, "the data set has no scene")
+    if split is None:
+        return list(manifest.scenes)
+    chosen = [entry for entry in manifest.scenes if entry.split == split]
+    if not chosen:
+        present = sorted({str(entry.split) for entry in manifest.scenes})
+        raise TranspecError(f"no scene in split {split!r}; the data set has: {', '.join(present)}")
+    return chosen
+
+
+def _load_truth(root: Path, entry: layout.SceneEntry, factor: int) -> dict:
+    from transpec3d.io.image import read_image
+
+    folder = layout.scene_dir(root, entry.id)
+    gt_path = folder / "disp0GT.pfm"
+    gt = read_disparity(gt_path)
+    width, height = entry.image_size
+    if gt.shape != (height, width):
+        raise InputError(gt_path, f"ground truth is {_size(gt)} but the manifest says {width}x{height}")
+    mask_path = folder / "mask0.png"
+    if mask_path.is_file():
+        gt[_read_label(mask_path, gt.shape, read_image) != 255] = np.nan
+    full_shape = gt.shape
+    gt = metrics.downsample_disparity(gt, factor)
+    regions: dict[str, np.ndarray | None] = {"all": None}
+    materials_path = folder / "materials0.png"
+    if materials_path.is_file():
+        materials = _read_label(materials_path, full_shape, read_image)[::factor, ::factor]
+        regions["ToM"] = np.isin(materials, list(layout.TOM_CODES))
+        regions["other"] = np.isin(materials, list(layout.OTHER_CODES))
+        for code in sorted(layout.TOM_CODES):  # "other" is the one diffuse code already
+            regions[layout.MATERIAL_CODES[code]] = materials == code
+    calib_path = folder / "calib.txt"
+    calib = layout.read_calib_txt(calib_path) if calib_path.is_file() else None
+    return {"gt": gt, "regions": regions, "calib": calib, "full_shape": full_shape, "factor": factor,
+            "folder": folder}
+
+
+def _read_label(path: Path, shape: tuple[int, int], read_image) -> np.ndarray:
+    label = read_image(path)
+    if label.ndim == 3:
+        label = label[:, :, 0]
+    if label.shape != shape:
+        raise InputError(path, f"is {_size(label)} but the ground truth is {_size(np.empty(shape))}")
+    return label
+
+
+def _group_keys(entry: layout.SceneEntry) -> list[tuple[str, str]]:
+    top, sub = entry.category.get("top", "unknown"), entry.category.get("sub", "unknown")
+    return [("all", "all"), ("split", entry.split or "unassigned"), ("category", top),
+            ("subcategory", f"{top}/{sub}"), ("scene", entry.id)]
+
+
+def _group_order(item) -> tuple:
+    (group, key, region), _ = item
+    region_order = ["all", "ToM", "other", *layout.MATERIAL_CODES.values()]
+    return GROUPS.index(group), key, region_order.index(region)
+
+
+# --- methods and predictions -----------------------------------------------------------------
+
+
+def _run_builtin(root: Path, entry: layout.SceneEntry, lighting: int, method: str, factor: int,
+                 calib: layout.MiddleburyCalib | None) -> tuple[np.ndarray, dict]:
+    from transpec3d.io.image import read_image
+    from transpec3d.stereo import matching
+
+    folder = layout.scene_dir(root, entry.id)
+    if calib is None:
+        raise InputError(folder / "calib.txt", f"{method} needs calib.txt for its disparity search range")
+    left = read_image(folder / layout.image_name(0, lighting))
+    right = read_image(folder / layout.image_name(1, lighting))
+    low, num = matching.search_range(calib, factor)
+    left, right = matching.downsample_image(left, factor), matching.downsample_image(right, factor)
+    return matching.compute_disparity(left, right, method, low, num), matching.matcher_parameters(method, low, num)
+
+
+def _find_all_predictions(folder: Path, scenes: list[layout.SceneEntry]) -> dict[tuple[str, int], Path]:
+    found, missing = {}, []
+    for entry in scenes:
+        for lighting in entry.lightings:
+            stem = folder / "scenes" / entry.id / f"disp0_{lighting:02d}"
+            candidates = [stem.with_suffix(s) for s in PREDICTION_SUFFIXES if stem.with_suffix(s).is_file()]
+            if len(candidates) > 1:
+                raise InputError(stem.parent, f"several predictions for lighting {lighting:02d}: "
+                                 + ", ".join(c.name for c in candidates))
+            if candidates:
+                found[(entry.id, lighting)] = candidates[0]
+            else:
+                missing.append(f"{entry.id}/disp0_{lighting:02d}")
+    if missing:
+        shown = ", ".join(missing[:5]) + (", ..." if len(missing) > 5 else "")
+        total = sum(len(e.lightings) for e in scenes)
+        raise InputError(folder, f"{len(missing)} of {total} predictions are missing ({shown}); expected "
+                         f"scenes/<id>/disp0_<kk>{{{','.join(PREDICTION_SUFFIXES)}}}")
+    return found
+
+
+def _read_prediction_for(path: Path, truth: dict, resolution: str, png_scale: float | None) -> np.ndarray:
+    pred = read_disparity(path, png_scale)
+    gt, full_shape, factor = truth["gt"], truth["full_shape"], truth["factor"]
+    if pred.shape != gt.shape:
+        if factor > 1 and pred.shape == full_shape:
+            pred = metrics.downsample_disparity(pred, factor)
+        else:
+            accepted = f"{_size(gt)} ({resolution} resolution)"
+            if factor > 1:
+                accepted += f" or {_size(np.empty(full_shape))} (full resolution)"
+            raise InputError(path, f"prediction is {_size(pred)}, expected {accepted}")
+    _check_has_values(path, pred)
+    return pred
+
+
+def _check_has_values(path, pred: np.ndarray) -> None:
+    if not np.isfinite(pred).any():
+        raise InputError(path, "the prediction has no finite value (all NaN/inf)")
+
+
+def _png_colour_type(path: Path) -> int | None:
+    try:
+        with open(path, "rb") as stream:
+            header = stream.read(26)
+    except OSError:
+        return None
+    return header[25] if len(header) == 26 and header[12:16] == b"IHDR" else None
+
+
+def _write_previews(out_dir: Path, entry: layout.SceneEntry, lighting: int, pred: np.ndarray,
+                    errors: np.ndarray, truth: dict) -> dict:
+    from transpec3d.viz import colormap
+
+    calib = truth["calib"]
+    vmin, vmax = colormap.disparity_range(truth["gt"], calib.vmin if calib else None,
+                                          calib.vmax if calib else None, truth["factor"])
+    step = colormap.preview_step(pred.shape)
+    names = {"disparity": f"previews/{entry.id}_{lighting:02d}_disp.png",
+             "error": f"previews/{entry.id}_{lighting:02d}_error.png"}
+    colormap.write_rgb(out_dir / names["disparity"], colormap.colorize_disparity(pred[::step, ::step], vmin, vmax))
+    colormap.write_rgb(out_dir / names["error"], colormap.colorize_error(errors[::step, ::step]))
+    return {"scene": entry.id, "lighting": lighting, "range": [vmin, vmax], **names}
+
+
+# --- JSON and CSV values -------------------------------------------------------------------
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        if math.isnan(value):
+            return None
+        return "inf" if math.isinf(value) else value
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def _from_jsonable(value, key: str | None = None):
+    if isinstance(value, dict):
+        return {k: _from_jsonable(v, k) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_from_jsonable(v) for v in value]
+    if value == "inf":
+        return math.inf
+    if value is None and key in metrics.metric_names():
+        return math.nan
+    return value
+
+
+def _csv_value(value: float) -> str:
+    if math.isnan(value):
+        return ""
+    return "inf" if math.isinf(value) else f"{value:.6g}"
+
+
+def _size(array: np.ndarray) -> str:
+    return f"{array.shape[1]}x{array.shape[0]}" if array.ndim >= 2 else str(array.shape)
+
+
+def _safe_name(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", name) or "predictions"

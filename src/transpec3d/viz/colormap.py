@@ -1,0 +1,101 @@
+"""Fixed colour maps for disparity and error images.
+
+- Disparity: matplotlib's **turbo**, linear over the scene's range ``[vmin, vmax]``, which
+  is ``calib.txt``'s vmin/vmax when present and otherwise the min/max of the valid ground
+  truth (:func:`disparity_range`), divided by the resolution factor. Ground truth and every
+  prediction of a scene share it, so equal colours mean equal disparity; values outside are
+  clipped. Pixels without a value are black.
+- Error ``|d_pred - d_gt|``: matplotlib's **inferno**, linear over ``[0, 8]`` px (the largest
+  bad-t threshold; larger errors saturate). Pixels without ground truth are mid grey,
+  missing predictions cyan.
+
+Colours are returned as RGB uint8; :func:`write_rgb` stores them as PNG.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import matplotlib
+import numpy as np
+
+from transpec3d.io.image import write_image
+
+DISPARITY_CMAP = "turbo"
+ERROR_CMAP = "inferno"
+ERROR_MAX_PX = 8.0
+NO_VALUE_RGB = (0, 0, 0)
+NO_GROUND_TRUTH_RGB = (128, 128, 128)
+MISSING_PREDICTION_RGB = (0, 255, 255)
+
+
+def _lut(name: str) -> np.ndarray:
+    return np.round(matplotlib.colormaps[name](np.linspace(0, 1, 256))[:, :3] * 255).astype(np.uint8)
+
+
+def colorize(values: np.ndarray, vmin: float, vmax: float, cmap: str) -> np.ndarray:
+    """Map values linearly from [vmin, vmax] through a matplotlib colour map.
+
+    Parameters
+    ----------
+    values : ndarray, shape (H, W)
+        Non-finite values get :data:`NO_VALUE_RGB`.
+    vmin, vmax : float
+        Range mapped to the ends of the colour map (clipped outside).
+    cmap : str
+        Matplotlib colour map name.
+
+    Returns
+    -------
+    ndarray, shape (H, W, 3), uint8
+        RGB.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    span = vmax - vmin if vmax > vmin else 1.0
+    finite = np.isfinite(values)
+    index = np.clip(np.round((np.where(finite, values, vmin) - vmin) / span * 255), 0, 255).astype(np.intp)
+    rgb = _lut(cmap)[index]
+    rgb[~finite] = NO_VALUE_RGB
+    return rgb
+
+
+def disparity_range(gt: np.ndarray, vmin: float | None = None, vmax: float | None = None,
+                    factor: int = 1) -> tuple[float, float]:
+    """Colour range of a scene: calib.txt's ``vmin``/``vmax`` / factor, else the GT's range.
+
+    Returns (0, 1) for a ground truth without a valid pixel.
+    """
+    if vmin is not None and vmax is not None and vmax > vmin:
+        return vmin / factor, vmax / factor
+    valid = np.asarray(gt)[np.isfinite(gt)]
+    if valid.size == 0:
+        return 0.0, 1.0
+    return float(valid.min()), float(valid.max())
+
+
+def colorize_disparity(disparity: np.ndarray, vmin: float, vmax: float) -> np.ndarray:
+    """RGB image of a disparity map with :data:`DISPARITY_CMAP` over [vmin, vmax]."""
+    return colorize(disparity, vmin, vmax, DISPARITY_CMAP)
+
+
+def colorize_error(errors: np.ndarray) -> np.ndarray:
+    """RGB image of an error map from :func:`transpec3d.metrics.disparity.pixel_errors`.
+
+    NaN (no ground truth, or an ignored pixel) is grey, +inf (missing prediction) cyan.
+    """
+    errors = np.asarray(errors, dtype=np.float64)
+    rgb = colorize(np.where(np.isnan(errors), 0.0, errors), 0.0, ERROR_MAX_PX, ERROR_CMAP)
+    rgb[np.isnan(errors)] = NO_GROUND_TRUTH_RGB
+    rgb[np.isinf(errors)] = MISSING_PREDICTION_RGB
+    return rgb
+
+
+def preview_step(shape: tuple[int, ...], max_width: int = 640) -> int:
+    """Integer decimation step that brings an image to at most `max_width` columns."""
+    return max(1, math.ceil(shape[1] / max_width))
+
+
+def write_rgb(path: str | os.PathLike, rgb: np.ndarray) -> None:
+    """Write an RGB uint8 image as PNG, atomically."""
+    write_image(path, np.ascontiguousarray(np.asarray(rgb, dtype=np.uint8)[..., ::-1]))
