@@ -65,15 +65,15 @@ def _print_table(results: dict, rows: list[dict]) -> None:
 
     probe = Console()
     console = Console(width=None if probe.is_terminal else 132)
-    title = (f"{results['method']['name']}, {results['resolution']} resolution; "
-             f"missing: {results['missing']} = {results['missing_description']}")
+    title = f"{results['method']['name']}, {results['resolution']} resolution, missing: {results['missing']}"
     by_class = [row for row in rows if row["group"] == "all"]
     by_group = [row for row in rows if row["group"] != "all" and row["region"] in ("all", "ToM", "other")]
     for heading, selected in (("by material class", by_class), ("by split and category", by_group)):
         if not selected:
             continue
         table = Table(title=f"{title} — {heading}", box=box.SIMPLE_HEAD, padding=(0, 1),
-                      caption="pooled over pixels; EPE, RMSE, A95 in px; density, bad-t, D1 in %")
+                      caption=f"{results['missing_description']}; pooled over pixels;\n"
+                              "EPE, RMSE, A95 in px; density, bad-t, D1 in %")
         for column in ("group", "region", "images"):
             table.add_column(column)
         for _, heading_text in _TABLE_METRICS:
