@@ -1,0 +1,327 @@
+"""The virtual rig's configuration (DESIGN.md §5) and the true rig built from it.
+
+The configuration is a nested mapping of plain values; :func:`default_sim_config` gives the
+default rig, :func:`load_sim_config` overrides any part of it from a YAML file (unknown keys
+and values of the wrong type stop with an :class:`~transpec3d.errors.InputError` naming the
+key). :func:`build_true_rig` places the cameras and returns the true
+:class:`~transpec3d.rig.model.Rig`.
+
+Geometry of the default rig, in the lab wcs (mm, z up along the nominal table axis; the
+wcs is the frame of the four-hemisphere specimen lying on the table at angle 0, its origin
+at the mean of the hemisphere centres, ``table.top_z_mm`` below it the table top):
+
+- sensor1 looks at the centre of the measuring volume from azimuth
+  ``sensor1.azimuth_deg`` (direction from the volume centre to the sensor, about z) and
+  elevation ``sensor1.elevation_deg``; its rectified left camera is the gt frame;
+- sensor2 sits at the azimuth of sensor1 plus Δα, so that turning the table by Δα turns the
+  side sensor1 saw toward it; a convergent pair whose optical axes cross at
+  ``sensor2.convergence_distance_mm``, beyond the volume, so all disparities stay positive;
+- the diffuse background plane stands behind the table, leaning back by
+  ``background.tilt_deg`` from the vertical, fixed in the lab;
+- the true turning axis is slightly off the nominal z axis through the origin and the true
+  Δα slightly off 31.4°, so that calibration has something to find.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from typing import Any
+
+import numpy as np
+
+from transpec3d.errors import InputError, TranspecError
+from transpec3d.geometry.transform import invert_transform, make_transform
+from transpec3d.io.yamlio import load_yaml
+from transpec3d.rig.model import MonoCamera, ReferenceSensor, Rig, TurningAxis
+from transpec3d.stereo.calibration import rectify_calibration
+
+_DEFAULTS: dict[str, Any] = {
+    "rig_name": "virtual-transpec3d",
+    "volume": {"size_mm": [160.0, 128.0, 100.0]},
+    "table": {
+        "delta_alpha_deg": 31.43,
+        "axis_point_mm": [0.62, -0.41, 0.0],
+        "axis_direction": [0.0035, -0.0022, 1.0],
+        "top_z_mm": -10.0,
+        "steps_per_degree": 100.0,
+    },
+    "sensor1": {
+        "raster_size": [696, 534],
+        "focal_px": 1800.0,
+        "distance_mm": 520.0,
+        "azimuth_deg": -90.0,
+        "elevation_deg": 25.0,
+        "base_mm": 211.0,
+        "noise_sigma_mm": 0.03,
+        "dropout_fraction": 0.01,
+        "require_both_views": True,
+    },
+    "sensor2": {
+        "raw_size": [1616, 1240],
+        "rect_size": [1680, 1304],
+        "focal_px": [2250.0, 2252.5],
+        "principal_offset_px": [[3.2, -2.1], [-4.0, 1.5]],
+        "distortion": [[-0.060, 0.085, 0.0004, -0.0003, 0.0],
+                       [-0.055, 0.070, -0.0002, 0.0005, 0.0]],
+        "base_mm": 130.0,
+        "distance_mm": 600.0,
+        "elevation_deg": 22.0,
+        "convergence_distance_mm": 1000.0,
+        "roll_deg": 0.3,
+        "flags": 0,
+        "alpha": 0.0,
+    },
+    "camera3": {
+        "size": [1616, 1240],
+        "focal_px": 2300.0,
+        "distortion": [-0.04, 0.03, 0.0, 0.0, 0.0],
+        "position_s_mm": [65.0, -45.0, 0.0],
+    },
+    "background": {
+        "distance_mm": 150.0,
+        "tilt_deg": 30.0,
+        "albedo": 0.55,
+        "texture_scale_mm": 3.0,
+        "half_size_mm": [600.0, 600.0],
+    },
+}
+
+
+def default_sim_config() -> dict[str, Any]:
+    """A fresh copy of the default virtual rig's configuration."""
+    return copy.deepcopy(_DEFAULTS)
+
+
+def load_sim_config(path: str | os.PathLike) -> dict[str, Any]:
+    """The default configuration overridden by the YAML file at `path`.
+
+    Raises
+    ------
+    InputError
+        For an unknown key, a value of the wrong type or length, or a value out of range;
+        the message names the file and the dotted key (``sensor2.base_mm``).
+    """
+    return merge_sim_config(load_yaml(path), path)
+
+
+def merge_sim_config(overrides: dict, path: str | os.PathLike = "<rig config>") -> dict:
+    """The default configuration with `overrides` (a nested mapping) applied and checked."""
+    config = default_sim_config()
+    _merge(config, overrides, path, "")
+    _check_ranges(config, path)
+    return config
+
+
+def scaled_size(size, size_scale: float) -> tuple[int, int]:
+    """An image size (W, H) shrunk by `size_scale` (at least 2 px each)."""
+    return tuple(max(2, int(round(v * size_scale))) for v in size)
+
+
+def scaled_camera_matrix(focal, centre, size_scale: float) -> np.ndarray:
+    """Camera matrix with focal lengths ``(fx, fy)`` and principal point ``(cx, cy)`` (px)
+    of the full-size image, scaled about the image corner ``(-0.5, -0.5)``, so that the same
+    scene part falls on the same relative pixel position at every scale."""
+    fx, fy = np.broadcast_to(np.asarray(focal, dtype=float), (2,))
+    cx, cy = ((np.asarray(centre, dtype=float) + 0.5) * size_scale - 0.5)
+    return np.array([[fx * size_scale, 0.0, cx], [0.0, fy * size_scale, cy], [0.0, 0.0, 1.0]])
+
+
+def volume_centre_wcs(config: dict) -> np.ndarray:
+    """Centre of the measuring volume in wcs (mm): above the table top by half its height."""
+    return np.array([0.0, 0.0, config["table"]["top_z_mm"] + config["volume"]["size_mm"][2] / 2])
+
+
+def look_at(position, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """``T_cam_to_wcs`` (4, 4) of a camera at `position` looking at `target` (OpenCV axes:
+    x right, y down, z forward), with `up` pointing up in the image."""
+    position = np.asarray(position, dtype=float)
+    forward = np.asarray(target, dtype=float) - position
+    forward /= np.linalg.norm(forward)
+    up = np.asarray(up, dtype=float)
+    down = -(up - np.dot(up, forward) * forward)
+    down /= np.linalg.norm(down)
+    right = np.cross(down, forward)
+    return make_transform(np.column_stack([right, down, forward]), position)
+
+
+def sensor1_pose(config: dict) -> np.ndarray:
+    """``T_gt_to_wcs``: sensor1's rectified left camera in wcs."""
+    s1 = config["sensor1"]
+    centre = volume_centre_wcs(config)
+    return look_at(centre + s1["distance_mm"] * _direction(s1["azimuth_deg"], s1["elevation_deg"]),
+                   centre)
+
+
+def sensor2_poses(config: dict) -> tuple[np.ndarray, np.ndarray]:
+    """``T_left_to_wcs`` and ``T_right_to_wcs`` of sensor2's raw cameras."""
+    s2 = config["sensor2"]
+    centre = volume_centre_wcs(config)
+    azimuth = config["sensor1"]["azimuth_deg"] + config["table"]["delta_alpha_deg"]
+    rig = look_at(centre + s2["distance_mm"] * _direction(azimuth, s2["elevation_deg"]), centre)
+    roll = np.deg2rad(s2["roll_deg"])
+    rig[:3, :3] = rig[:3, :3] @ np.array([[np.cos(roll), -np.sin(roll), 0.0],
+                                          [np.sin(roll), np.cos(roll), 0.0], [0.0, 0.0, 1.0]])
+    right_axis, down_axis, forward = rig[:3, 0], rig[:3, 1], rig[:3, 2]
+    convergence = rig[:3, 3] + s2["convergence_distance_mm"] * forward
+    half_base = s2["base_mm"] / 2.0
+    return (look_at(rig[:3, 3] - half_base * right_axis, convergence, -down_axis),
+            look_at(rig[:3, 3] + half_base * right_axis, convergence, -down_axis))
+
+
+def true_axis(config: dict) -> TurningAxis:
+    """The true turning axis (point, unit direction) in wcs."""
+    direction = np.asarray(config["table"]["axis_direction"], dtype=float)
+    return TurningAxis(point=np.asarray(config["table"]["axis_point_mm"], dtype=float),
+                       direction=direction / np.linalg.norm(direction))
+
+
+def build_true_rig(config: dict, size_scale: float = 1.0) -> Rig:
+    """The true rig of a configuration, with every image size and focal length scaled.
+
+    Parameters
+    ----------
+    config : dict
+        From :func:`default_sim_config` or :func:`load_sim_config`.
+    size_scale : float
+        Factor on every image and raster size and focal length (``--scale``).
+
+    Returns
+    -------
+    Rig
+        With sensor1 and camera3 filled; sensor2 rectified by ``cv2.stereoRectify`` with the
+        configured flags (0: convergent pair with ``doffs ≠ 0``) and rectified size.
+    """
+    if not size_scale > 0:
+        raise TranspecError(f"--scale must be positive, got {size_scale}")
+    s1, s2, c3 = config["sensor1"], config["sensor2"], config["camera3"]
+    raster = scaled_size(s1["raster_size"], size_scale)
+    full_raster = np.asarray(s1["raster_size"], dtype=float)
+    sensor1 = ReferenceSensor(
+        raster_size=raster,
+        K=scaled_camera_matrix(s1["focal_px"], (full_raster - 1) / 2, size_scale),
+        noise_sigma_mm=float(s1["noise_sigma_mm"]))
+    raw_full = np.asarray(s2["raw_size"], dtype=float)
+    K1, K2 = (scaled_camera_matrix(focal, (raw_full - 1) / 2 + offset, size_scale)
+              for focal, offset in zip(s2["focal_px"], np.asarray(s2["principal_offset_px"]),
+                                       strict=True))
+    T_left_to_wcs, T_right_to_wcs = sensor2_poses(config)
+    T_left_to_right = invert_transform(T_right_to_wcs) @ T_left_to_wcs
+    D1, D2 = (np.asarray(d, dtype=float) for d in s2["distortion"])
+    calibration = rectify_calibration(
+        K1, D1, K2, D2, T_left_to_right[:3, :3], T_left_to_right[:3, 3],
+        scaled_size(s2["raw_size"], size_scale), scaled_size(s2["rect_size"], size_scale),
+        flags=int(s2["flags"]), alpha=float(s2["alpha"]))
+    T_wcs_to_s = invert_transform(T_left_to_wcs)
+    camera3_full = np.asarray(c3["size"], dtype=float)
+    camera3_position = T_left_to_wcs[:3, :3] @ np.asarray(c3["position_s_mm"]) + T_left_to_wcs[:3, 3]
+    T_cam3_to_wcs = look_at(camera3_position, volume_centre_wcs(config))
+    camera3 = MonoCamera(
+        K=scaled_camera_matrix(c3["focal_px"], (camera3_full - 1) / 2, size_scale),
+        D=np.asarray(c3["distortion"], dtype=float), size=scaled_size(c3["size"], size_scale),
+        T_s_to_cam3=invert_transform(T_cam3_to_wcs) @ T_left_to_wcs)
+    delta_alpha = float(config["table"]["delta_alpha_deg"])
+    return Rig(sensor2=calibration, axis=true_axis(config), delta_alpha_deg=delta_alpha,
+               specimen_angle_deg=delta_alpha,
+               T_wcs_to_gt=invert_transform(sensor1_pose(config)), T_wcs_to_s=T_wcs_to_s,
+               scale_factor=1.0, steps_per_degree=float(config["table"]["steps_per_degree"]),
+               sensor1=sensor1, camera3=camera3, residuals={})
+
+
+def background_plane_wcs(config: dict) -> tuple[np.ndarray, np.ndarray]:
+    """A point and the unit normal (toward the sensors) of the background plane in wcs.
+
+    The plane stands ``background.distance_mm`` behind the table axis at the volume centre's
+    height, opposite the mean azimuth of the two sensors, leaning back by ``tilt_deg``.
+    """
+    bg = config["background"]
+    azimuth = config["sensor1"]["azimuth_deg"] + config["table"]["delta_alpha_deg"] / 2.0
+    toward_sensors = _direction(azimuth, 0.0)
+    point = volume_centre_wcs(config) - bg["distance_mm"] * toward_sensors
+    tilt = np.deg2rad(bg["tilt_deg"])
+    normal = np.cos(tilt) * toward_sensors + np.sin(tilt) * np.array([0.0, 0.0, 1.0])
+    return point, normal
+
+
+# --- helpers ------------------------------------------------------------------------------
+
+def _direction(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
+    azimuth, elevation = np.deg2rad(azimuth_deg), np.deg2rad(elevation_deg)
+    return np.array([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
+                     np.sin(elevation)])
+
+
+def _merge(target: dict, overrides: Any, path, where: str) -> None:
+    if not isinstance(overrides, dict):
+        raise InputError(path, f"{where or 'top level'}: expected a mapping of keys, "
+                               f"got {type(overrides).__name__}")
+    for key, value in overrides.items():
+        dotted = f"{where}.{key}" if where else str(key)
+        if key not in target:
+            known = ", ".join(target)
+            raise InputError(path, f"{dotted}: unknown key (known here: {known})")
+        default = target[key]
+        if isinstance(default, dict):
+            _merge(default, value, path, dotted)
+        else:
+            target[key] = _checked_value(default, value, path, dotted)
+
+
+def _checked_value(default: Any, value: Any, path, dotted: str) -> Any:
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise InputError(path, f"{dotted}: expected true or false, got {value!r}")
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InputError(path, f"{dotted}: expected an integer, got {value!r}")
+        return value
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(path, f"{dotted}: expected a number, got {value!r}")
+        if not np.isfinite(value):
+            raise InputError(path, f"{dotted}: must be finite, got {value!r}")
+        return float(value)
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise InputError(path, f"{dotted}: expected a string, got {value!r}")
+        return value
+    if isinstance(default, list):
+        if not isinstance(value, list) or len(value) != len(default):
+            raise InputError(path, f"{dotted}: expected a list of {len(default)} items, "
+                                   f"got {value!r}")
+        return [_checked_value(d, v, path, f"{dotted}[{i}]")
+                for i, (d, v) in enumerate(zip(default, value, strict=True))]
+    raise TypeError(f"no checker for the default of {dotted}")
+
+
+_POSITIVE = ("volume.size_mm", "sensor1.raster_size", "sensor1.focal_px", "sensor1.distance_mm",
+             "sensor1.base_mm", "sensor2.raw_size", "sensor2.rect_size", "sensor2.focal_px",
+             "sensor2.base_mm", "sensor2.distance_mm", "sensor2.convergence_distance_mm",
+             "camera3.size", "camera3.focal_px", "table.steps_per_degree",
+             "background.distance_mm", "background.texture_scale_mm",
+             "background.half_size_mm")
+_UNIT_INTERVAL = ("sensor1.dropout_fraction", "background.albedo")
+
+
+def _check_ranges(config: dict, path) -> None:
+    for dotted in _POSITIVE:
+        if np.any(np.asarray(_lookup(config, dotted), dtype=float) <= 0):
+            raise InputError(path, f"{dotted}: must be positive, got {_lookup(config, dotted)}")
+    for dotted in _UNIT_INTERVAL:
+        value = _lookup(config, dotted)
+        if not 0.0 <= value <= 1.0:
+            raise InputError(path, f"{dotted}: must lie in [0, 1], got {value}")
+    if config["sensor1"]["noise_sigma_mm"] < 0:
+        raise InputError(path, "sensor1.noise_sigma_mm: must be >= 0")
+    if not np.linalg.norm(config["table"]["axis_direction"]) > 0:
+        raise InputError(path, "table.axis_direction: must be a non-zero vector")
+    if not 0.0 <= config["sensor2"]["alpha"] <= 1.0 and config["sensor2"]["alpha"] != -1.0:
+        raise InputError(path, "sensor2.alpha: must lie in [0, 1] (or -1 for OpenCV's default)")
+
+
+def _lookup(config: dict, dotted: str):
+    value = config
+    for part in dotted.split("."):
+        value = value[part]
+    return value
