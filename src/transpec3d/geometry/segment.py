@@ -1,0 +1,195 @@
+"""Segmentation of a specimen cloud into spheres (balls or hemisphere caps).
+
+Strategy, robust to a background plane, a base plate and scattered outliers:
+
+1. remove the dominant planes one after the other (RANSAC, :func:`remove_planes`) while a
+   plane still holds a large share of the remaining points;
+2. split the rest into connected components on a k-d tree (neighbours closer than a few
+   times the typical point spacing, :func:`connected_components`);
+3. in every component large enough, find spheres by RANSAC one after the other and keep
+   those whose radius is within a tolerance of the nominal radius; a component that holds
+   two spheres joined by something else (a sphere bar's rod) yields both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components as _graph_components
+from scipy.spatial import cKDTree
+
+from transpec3d.errors import TranspecError
+from transpec3d.geometry.fit import PlaneFit, SphereFit, fit_plane, fit_sphere
+
+_LINK_SPACINGS = 4.0
+_MAX_SPHERES_PER_COMPONENT = 4
+
+
+@dataclass(frozen=True, eq=False)
+class Segmentation:
+    """Result of :func:`segment_spheres`.
+
+    Attributes
+    ----------
+    spheres : list of SphereFit
+        Accepted spheres, most inliers first; each ``inliers`` mask is over the input cloud.
+    planes : list of PlaneFit
+        Removed planes, in removal order; masks over the input cloud.
+    """
+
+    spheres: list[SphereFit]
+    planes: list[PlaneFit]
+
+
+def remove_planes(points: np.ndarray, threshold: float, *, min_fraction: float = 0.2,
+                  max_planes: int = 3, seed: int = 0) -> tuple[list[PlaneFit], np.ndarray]:
+    """Remove dominant planes one after the other.
+
+    Parameters
+    ----------
+    points : ndarray (N, 3)
+        Cloud (mm); NaN rows are ignored.
+    threshold : float
+        Inlier distance of a plane (mm).
+    min_fraction : float
+        A plane is removed only while it holds at least this share of the remaining points.
+    max_planes : int
+        Upper bound on the planes removed.
+    seed : int
+        RANSAC seed.
+
+    Returns
+    -------
+    planes : list of PlaneFit
+        Removed planes (masks over the whole input).
+    remaining : ndarray of bool (N,)
+        Finite points on none of them.
+    """
+    points = np.asarray(points, dtype=float)
+    remaining = np.all(np.isfinite(points), axis=1)
+    planes: list[PlaneFit] = []
+    for index in range(max_planes):
+        candidates = np.flatnonzero(remaining)
+        if len(candidates) < 3:
+            break
+        try:
+            plane = fit_plane(points[candidates], ransac_threshold=threshold, seed=seed + index)
+        except TranspecError:
+            break
+        if plane.inlier_count < min_fraction * len(candidates):
+            break
+        mask = np.zeros(len(points), dtype=bool)
+        mask[candidates[plane.inliers]] = True
+        planes.append(PlaneFit(plane.normal, plane.point, plane.residuals, mask))
+        remaining &= np.abs(plane.distances(points)) > threshold
+    return planes, remaining
+
+
+def connected_components(points: np.ndarray, link_distance: float | None = None) -> np.ndarray:
+    """Label the points (N, 3) by connected components of the "closer than" graph.
+
+    Parameters
+    ----------
+    points : ndarray (N, 3)
+        Finite points (mm).
+    link_distance : float, optional
+        Two points closer than this (mm) are connected. Default: four times the median
+        nearest-neighbour distance, which bridges the sampling gaps but not the space
+        between separate objects.
+
+    Returns
+    -------
+    labels : ndarray of int (N,)
+        Component label per point, 0 for the largest component, 1 for the next, ...
+    """
+    points = np.asarray(points, dtype=float)
+    if len(points) == 0:
+        return np.zeros(0, dtype=int)
+    tree = cKDTree(points)
+    if link_distance is None:
+        link_distance = _LINK_SPACINGS * typical_spacing(points, tree)
+    pairs = tree.query_pairs(link_distance, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])),
+                       shape=(len(points), len(points)))
+    _, labels = _graph_components(graph, directed=False)
+    sizes = np.bincount(labels)
+    rank = np.empty_like(sizes)
+    rank[np.argsort(-sizes, kind="stable")] = np.arange(len(sizes))
+    return rank[labels]
+
+
+def typical_spacing(points: np.ndarray, tree: cKDTree | None = None) -> float:
+    """Median distance (mm) from a point to its nearest neighbour."""
+    tree = cKDTree(points) if tree is None else tree
+    distances, _ = tree.query(points, k=2)
+    spacing = float(np.median(distances[:, 1]))
+    if not spacing > 0:
+        raise TranspecError("the cloud's points coincide: cannot estimate the point spacing")
+    return spacing
+
+
+def segment_spheres(points: np.ndarray, radius: float, *, fit_threshold: float,
+                    plane_threshold: float | None = None, radius_tolerance: float | None = None,
+                    min_points: int = 100, seed: int = 0) -> Segmentation:
+    """Find the spheres of nominal `radius` in a cloud with planes and outliers.
+
+    Parameters
+    ----------
+    points : ndarray (N, 3)
+        Cloud (mm); NaN rows are ignored.
+    radius : float
+        Nominal sphere radius (mm), used to accept or reject each candidate.
+    fit_threshold : float
+        RANSAC inlier distance of the sphere fits (mm), a few times the sensor noise.
+    plane_threshold : float, optional
+        Inlier distance for plane removal (mm); default ``3 * fit_threshold``, generous so
+        that plane noise does not leave a fringe that links objects.
+    radius_tolerance : float, optional
+        Largest accepted ``|fitted radius - radius|`` (mm); default 5 % of `radius`.
+    min_points : int
+        Smallest component or sphere (points) considered.
+    seed : int
+        RANSAC seed.
+
+    Returns
+    -------
+    Segmentation
+    """
+    points = np.asarray(points, dtype=float)
+    plane_threshold = 3.0 * fit_threshold if plane_threshold is None else plane_threshold
+    radius_tolerance = 0.05 * radius if radius_tolerance is None else radius_tolerance
+    planes, remaining = remove_planes(points, plane_threshold, seed=seed)
+    spheres: list[SphereFit] = []
+    candidates = np.flatnonzero(remaining)
+    if len(candidates) >= min_points:
+        labels = connected_components(points[candidates])
+        for label in range(int(labels.max()) + 1):
+            component = candidates[labels == label]
+            if len(component) < min_points:
+                break  # labels are sorted by size
+            spheres += _spheres_in(points, component, radius, fit_threshold, radius_tolerance,
+                                   min_points, seed)
+    spheres.sort(key=lambda sphere: -sphere.inlier_count)
+    return Segmentation(spheres=spheres, planes=planes)
+
+
+def _spheres_in(points, component, radius, threshold, tolerance, min_points, seed):
+    """Spheres found one after the other in one component (indices into `points`)."""
+    found = []
+    left = component
+    for attempt in range(_MAX_SPHERES_PER_COMPONENT):
+        if len(left) < min_points:
+            break
+        try:
+            sphere = fit_sphere(points[left], ransac_threshold=threshold, seed=seed + attempt)
+        except TranspecError:
+            break
+        if sphere.inlier_count < min_points or abs(sphere.radius - radius) > tolerance:
+            break
+        mask = np.zeros(len(points), dtype=bool)
+        mask[left[sphere.inliers]] = True
+        found.append(SphereFit(sphere.centre, sphere.radius, sphere.residuals, mask))
+        left = left[~sphere.inliers]
+    return found

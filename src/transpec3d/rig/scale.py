@@ -1,0 +1,127 @@
+"""Sensor2's length scale from sphere-bar scans (a VDI/VDE 2634-2 style check).
+
+The scale factor is ``nominal / measured`` centre distance: multiplying sensor2's lengths
+by it gives true millimetres (see :class:`transpec3d.rig.model.Rig` for where it is
+applied). The paper measures it in one plane; with several bar poses across the measuring
+volume :func:`fit_scale_model` fits a low-order model of the factor over position and
+reports how much it varies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from transpec3d.errors import TranspecError
+from transpec3d.geometry.fit import SphereFit
+from transpec3d.geometry.segment import segment_spheres
+
+_RADIUS_TOLERANCE_MM = 0.5
+
+
+@dataclass(frozen=True, eq=False)
+class SphereBarFit:
+    """One sphere-bar pose as sensor2 measured it.
+
+    Attributes
+    ----------
+    spheres : tuple of SphereFit
+        The two sphere fits.
+    distance : float
+        Measured centre distance (mm, sensor2's lengths).
+    nominal_distance : float
+        Calibrated centre distance (mm).
+    """
+
+    spheres: tuple[SphereFit, SphereFit]
+    distance: float
+    nominal_distance: float
+
+    @property
+    def scale(self) -> float:
+        """``nominal / measured`` distance."""
+        return self.nominal_distance / self.distance
+
+    @property
+    def spacing_error(self) -> float:
+        """Sphere-spacing error ``measured - nominal`` (mm)."""
+        return self.distance - self.nominal_distance
+
+    @property
+    def midpoint(self) -> np.ndarray:
+        """Middle of the two centres (mm), where this pose samples the scale."""
+        return (self.spheres[0].centre + self.spheres[1].centre) / 2.0
+
+
+@dataclass(frozen=True, eq=False)
+class ScaleModel:
+    """Scale factor as a polynomial of degree ≤ 1 in position (sensor2 frame, mm).
+
+    Attributes
+    ----------
+    terms : tuple of str
+        Names of the terms: ``"1"`` and any of ``"x"``, ``"y"``, ``"z"``.
+    coefficients : ndarray
+        One per term (per mm for the linear ones).
+    residuals : ndarray (K,)
+        Measured minus modelled factor for each pose.
+    """
+
+    terms: tuple[str, ...]
+    coefficients: np.ndarray
+    residuals: np.ndarray
+
+    @property
+    def rms(self) -> float:
+        """RMS of the residuals (dimensionless)."""
+        return float(np.sqrt(np.mean(self.residuals**2)))
+
+    def predict(self, positions: np.ndarray) -> np.ndarray:
+        """Modelled factor at positions (N, 3)."""
+        return _design(np.atleast_2d(positions), self.terms) @ self.coefficients
+
+
+def fit_sphere_bar(points: np.ndarray, distance_mm: float, diameters_mm, *,
+                   fit_threshold: float, seed: int = 0) -> SphereBarFit:
+    """Find the bar's two spheres in a scan and measure their centre distance.
+
+    Raises
+    ------
+    TranspecError
+        Fewer than two spheres of the nominal diameters in the scan.
+    """
+    radius = float(np.mean(diameters_mm)) / 2.0
+    spheres = segment_spheres(points, radius, fit_threshold=fit_threshold,
+                              radius_tolerance=_RADIUS_TOLERANCE_MM, seed=seed).spheres
+    if len(spheres) < 2:
+        raise TranspecError(f"found {len(spheres)} of the 2 bar spheres of diameter "
+                            f"{2 * radius:.3f} mm")
+    first, second = spheres[:2]
+    distance = float(np.linalg.norm(first.centre - second.centre))
+    return SphereBarFit(spheres=(first, second), distance=distance,
+                        nominal_distance=float(distance_mm))
+
+
+def fit_scale_model(positions: np.ndarray, factors: np.ndarray) -> ScaleModel:
+    """Least-squares scale model across the volume from K bar poses.
+
+    The model grows with the data: a constant for one or two poses, constant + depth (z)
+    for three or four, constant + x + y + z from five on, so that at least one degree of
+    freedom is left for the residual.
+    """
+    positions = np.atleast_2d(np.asarray(positions, dtype=float))
+    factors = np.asarray(factors, dtype=float).ravel()
+    if len(factors) == 0 or len(positions) != len(factors):
+        raise TranspecError("the scale model needs one position per scale factor")
+    terms = ("1",) if len(factors) < 3 else ("1", "z") if len(factors) < 5 else ("1", "x", "y", "z")
+    design = _design(positions, terms)
+    coefficients, *_ = np.linalg.lstsq(design, factors, rcond=None)
+    return ScaleModel(terms=terms, coefficients=coefficients,
+                      residuals=factors - design @ coefficients)
+
+
+def _design(positions: np.ndarray, terms: tuple[str, ...]) -> np.ndarray:
+    columns = {"1": np.ones(len(positions)), "x": positions[:, 0], "y": positions[:, 1],
+               "z": positions[:, 2]}
+    return np.column_stack([columns[t] for t in terms])

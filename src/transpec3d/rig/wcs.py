@@ -1,0 +1,77 @@
+"""The world coordinate system seen by one sensor, from its scan of the four hemispheres.
+
+DESIGN.md §4.4: segment the cloud into the four caps, fit a sphere to each, put the centres
+into the nominal order s0..s3 by their pairwise distances, and build the frame from them.
+Applied to sensor1's scan at table angle 0 this gives ``T_wcs_to_gt``; applied to sensor2's
+scan at α_S it gives the pose of the turned specimen, ``T_spec_to_s``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from transpec3d.errors import TranspecError
+from transpec3d.geometry.fit import PlaneFit, SphereFit
+from transpec3d.geometry.frame import CentreMatch, frame_from_centres, match_centres
+from transpec3d.geometry.segment import segment_spheres
+
+
+@dataclass(frozen=True, eq=False)
+class WcsFit:
+    """The specimen frame in a sensor's frame, with what it was built from.
+
+    Attributes
+    ----------
+    T_wcs_to_sensor : ndarray (4, 4)
+        The frame of the fitted centres (§4.4) in the sensor's frame (mm).
+    spheres : list of SphereFit
+        The four hemisphere fits in the nominal order s0..s3.
+    match : CentreMatch
+        Fitted against nominal centre distances.
+    planes : list of PlaneFit
+        Planes removed before the segmentation (background, base plate), largest first.
+    """
+
+    T_wcs_to_sensor: np.ndarray
+    spheres: list[SphereFit]
+    match: CentreMatch
+    planes: list[PlaneFit]
+
+
+def fit_wcs(points: np.ndarray, nominal_centres: np.ndarray, hemisphere_diameter: float, *,
+            fit_threshold: float, seed: int = 0) -> WcsFit:
+    """Fit the wcs to a four-hemisphere scan.
+
+    Parameters
+    ----------
+    points : ndarray (N, 3)
+        The scan in the sensor's frame (mm).
+    nominal_centres : ndarray (4, 3)
+        Nominal centres s0..s3 in the specimen frame (mm); they fix the order.
+    hemisphere_diameter : float
+        Nominal diameter (mm).
+    fit_threshold : float
+        RANSAC inlier distance of the fits (mm).
+    seed : int
+        RANSAC seed.
+
+    Raises
+    ------
+    TranspecError
+        Fewer than four hemispheres found, or centres that do not match the layout.
+    """
+    segmentation = segment_spheres(points, hemisphere_diameter / 2.0,
+                                   fit_threshold=fit_threshold, seed=seed)
+    found = segmentation.spheres
+    if len(found) < 4:
+        radii = ", ".join(f"{s.radius:.2f}" for s in found) or "none"
+        raise TranspecError(
+            f"found {len(found)} of the 4 hemispheres of diameter {hemisphere_diameter} mm "
+            f"(radii found: {radii} mm); check the scan and specimens.hemisphere_diameter_mm")
+    candidates = found[:6]
+    match = match_centres(np.array([s.centre for s in candidates]), nominal_centres)
+    spheres = [candidates[i] for i in match.order]
+    return WcsFit(T_wcs_to_sensor=frame_from_centres(np.array([s.centre for s in spheres])),
+                  spheres=spheres, match=match, planes=segmentation.planes)
