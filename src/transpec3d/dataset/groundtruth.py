@@ -1,0 +1,408 @@
+"""Ground truth of one scene: from sensor1's cloud and sensor2's raw images to data-set arrays.
+
+:func:`annotate_scene` is a pure function of its inputs (arrays and small records in,
+arrays and metadata out, no files, no globals), so a process pool here, or a distributed
+executor later, can run scenes anywhere. Steps (DESIGN.md §4.5–4.8):
+
+1. carry sensor1's points (gt frame, table angle 0) into wcs; keep those inside the
+   measuring volume and in front of the background plane (:mod:`transpec3d.rig.background`);
+2. carry them into sensor2's rectified left camera at the scene's table angle,
+   ``T_gt_to_s_rect(α)``, project with P1 and P2; a point with negative disparity is dropped;
+3. TMRP with the ``max`` filter (nearest surface wins) into the rectified left image at
+   ``(x_l, y)`` and into the right image at ``(x_r, y)``, both valued with the disparity;
+4. rectify the raw image pair of every lighting (one ground truth serves them all).
+
+Options: background fill from sensor2's active-stereo cloud where the ground truth is empty
+(marked in ``fill``), the mono variant (depth for camera3), the TMRP discontinuity limits,
+and a material-class mask passed through from a class-mask source.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import cv2
+import numpy as np
+
+from transpec3d.dataset.layout import MiddleburyCalib
+from transpec3d.errors import TranspecError
+from transpec3d.geometry.transform import apply_transform, invert_transform
+from transpec3d.raster.tmrp import tmrp
+from transpec3d.rig.background import (
+    BackgroundSpec,
+    background_plane,
+    foreground_mask,
+    measuring_volume_mask,
+)
+from transpec3d.rig.model import MonoCamera, Rig
+from transpec3d.stereo.disparity import points_in_rectified, project_mono, project_to_rectified
+from transpec3d.stereo.rectify import rectify_pair
+
+# Middlebury's ndisp is a multiple of 16 (what block matchers need) that bounds the
+# ground truth.
+_NDISP_STEP = 16
+
+
+@dataclass(frozen=True)
+class AnnotateParams:
+    """Parameters of the annotation; their dict form goes into the manifest.
+
+    Attributes
+    ----------
+    raster_filter : {'max', 'min', 'none'}
+        TMRP reference filter for the disparity maps (``max``: the nearest surface wins).
+    max_value_jump : float or None
+        TMRP discontinuity limit: drop triangles whose vertex disparities differ by more
+        (px); None keeps the reference behaviour.
+    relative_value_jump : float or None
+        The same limit as a multiple of the cloud's typical neighbour step.
+    background_fill : bool
+        Fill pixels without ground truth from sensor2's active-stereo cloud.
+    fill_cell_px : float
+        Cell size of the pseudo raster the active-stereo cloud is binned into for TMRP (px).
+    fill_max_value_jump : float
+        Discontinuity limit of the fill's triangles (px of disparity).
+    mono : bool
+        Write camera3's depth ground truth when camera3 data is present.
+    seed : int
+        Seed of the RANSAC background-plane search.
+    """
+
+    raster_filter: str = "max"
+    max_value_jump: float | None = None
+    relative_value_jump: float | None = None
+    background_fill: bool = False
+    fill_cell_px: float = 4.0
+    fill_max_value_jump: float = 4.0
+    mono: bool = True
+    seed: int = 0
+
+    def to_dict(self) -> dict:
+        """Plain dict (manifest ``parameters``)."""
+        return asdict(self)
+
+
+@dataclass
+class SceneInputs:
+    """Everything one scene's ground truth depends on, besides the rig and the parameters.
+
+    Attributes
+    ----------
+    scene_id : str
+        Id of the data-set scene.
+    table_angle_deg : float
+        Table angle of the sensor2 images (degrees).
+    lightings : list of int
+        Lighting indices, in the order of `raw_images`.
+    raw_images : list of (ndarray, ndarray)
+        Raw left and right sensor2 images (H_raw, W_raw) per lighting.
+    points_gt : ndarray (N, 3)
+        sensor1 points in the gt frame (mm).
+    raster_index : ndarray (N, 2) int
+        sensor1 raster index (rx, ry) of each point.
+    background : BackgroundSpec
+    volume_wcs : tuple (ndarray (3,), ndarray (3,)) or None
+        Measuring volume ``(min, max)`` in wcs (mm); None keeps every point.
+    objects, category : list, dict
+        Scene description for the manifest.
+    sensor2_cloud_s : ndarray (M, 3) or None
+        sensor2's active-stereo cloud in frame s (mm), for the background fill.
+    camera3_image : ndarray or None
+        Raw camera3 image, for the mono variant (camera3 itself is ``rig.camera3``).
+    materials : ndarray (H, W) uint8 or None
+        Material code per rectified left pixel (class-mask source).
+    """
+
+    scene_id: str
+    table_angle_deg: float
+    lightings: list
+    raw_images: list
+    points_gt: np.ndarray
+    raster_index: np.ndarray
+    background: BackgroundSpec = field(default_factory=BackgroundSpec)
+    volume_wcs: tuple | None = None
+    objects: list = field(default_factory=list)
+    category: dict | None = None
+    sensor2_cloud_s: np.ndarray | None = None
+    camera3_image: np.ndarray | None = None
+    materials: np.ndarray | None = None
+
+
+@dataclass
+class SceneOutputs:
+    """The ground truth and images of one scene (rectified left view unless said otherwise).
+
+    Attributes
+    ----------
+    scene_id : str
+    disparity0, disparity1 : ndarray (H, W) float32
+        Left- and right-view ground-truth disparity (px), NaN invalid.
+    fill0 : ndarray (H, W) bool or None
+        Left pixels whose value comes from the background fill (only with the fill on).
+    rectified : list of (ndarray, ndarray)
+        Rectified left/right image per lighting (same order as `lightings`).
+    calib : MiddleburyCalib
+    materials0 : ndarray (H, W) uint8 or None
+    depth_cam3 : ndarray float32 or None
+        camera3 depth ground truth (mm), NaN invalid, in the undistorted camera3 image.
+    image_cam3 : ndarray or None
+        The undistorted camera3 image.
+    lightings, objects, category, table_angle_deg
+        Scene metadata for the manifest.
+    stats : dict
+        Point counts per step and seconds per stage.
+    """
+
+    scene_id: str
+    disparity0: np.ndarray
+    disparity1: np.ndarray
+    fill0: np.ndarray | None
+    rectified: list
+    calib: MiddleburyCalib
+    materials0: np.ndarray | None
+    depth_cam3: np.ndarray | None
+    image_cam3: np.ndarray | None
+    lightings: list
+    objects: list
+    category: dict | None
+    table_angle_deg: float
+    stats: dict
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        """``(W, H)`` of the rectified images."""
+        return int(self.disparity0.shape[1]), int(self.disparity0.shape[0])
+
+    @property
+    def density(self) -> float:
+        """Valid ground-truth pixels / all pixels of the left view."""
+        return float(np.isfinite(self.disparity0).mean())
+
+
+def annotate_scene(inputs: SceneInputs, rig: Rig, params: AnnotateParams = AnnotateParams(),
+                   *, maps=None) -> SceneOutputs:
+    """Compute one scene's ground truth and rectified images.
+
+    Parameters
+    ----------
+    inputs : SceneInputs
+    rig : Rig
+        The calibrated rig.
+    params : AnnotateParams
+    maps : optional
+        Precomputed ``transpec3d.stereo.rectify.rectification_maps(rig.sensor2)``, to skip
+        recomputing them for every scene (same result).
+
+    Returns
+    -------
+    SceneOutputs
+
+    Raises
+    ------
+    TranspecError
+        Inconsistent inputs (image or mask sizes, no point left to project).
+    """
+    calib = rig.sensor2
+    width, height = calib.rect_size
+    times: dict[str, float] = {}
+    stats: dict = {"points_sensor1": int(len(inputs.points_gt)), "seconds": times}
+    clock = time.perf_counter()
+
+    keep = object_points_mask(inputs.points_gt, rig, inputs.background, inputs.volume_wcs,
+                              seed=params.seed)
+    points_gt = inputs.points_gt[keep]
+    raster_index = inputs.raster_index[keep]
+    stats["points_objects"] = int(keep.sum())
+    points_s_rect = apply_transform(rig.T_gt_to_s_rect(inputs.table_angle_deg), points_gt)
+    projection = project_to_rectified(points_s_rect, calib)
+    valid = projection.valid
+    x_left, y, x_right, disparity = (projection.x_left, projection.y, projection.x_right,
+                                     projection.disparity)
+    stats["points_projected"] = int(valid.sum())
+    times["transform"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    disparity0 = _rasterise(np.column_stack([x_left, y])[valid], disparity[valid],
+                            raster_index[valid], (height, width), params)
+    times["tmrp_left"] = time.perf_counter() - clock
+    clock = time.perf_counter()
+    disparity1 = _rasterise(np.column_stack([x_right, y])[valid], disparity[valid],
+                            raster_index[valid], (height, width), params)
+    times["tmrp_right"] = time.perf_counter() - clock
+
+    fill0 = None
+    if params.background_fill and inputs.sensor2_cloud_s is not None:
+        clock = time.perf_counter()
+        fill_left, fill_right = fill_maps(inputs.sensor2_cloud_s, calib, params)
+        fill0 = ~np.isfinite(disparity0) & np.isfinite(fill_left)
+        disparity0 = np.where(fill0, fill_left, disparity0)
+        disparity1 = np.where(np.isfinite(disparity1), disparity1, fill_right)
+        times["fill"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    rectified = [rectify_pair(calib, left, right, maps=maps) for left, right in inputs.raw_images]
+    times["rectify"] = time.perf_counter() - clock
+
+    depth_cam3 = image_cam3 = None
+    if params.mono and rig.camera3 is not None and inputs.camera3_image is not None:
+        clock = time.perf_counter()
+        depth_cam3, image_cam3 = mono_ground_truth(points_gt, raster_index, rig, rig.camera3,
+                                                   inputs.camera3_image, inputs.table_angle_deg)
+        times["mono"] = time.perf_counter() - clock
+
+    materials0 = None
+    if inputs.materials is not None:
+        materials0 = np.asarray(inputs.materials)
+        if materials0.shape != (height, width) or materials0.dtype != np.uint8:
+            raise TranspecError(
+                f"{inputs.scene_id}: material mask must be 8-bit {width}x{height}, got "
+                f"{materials0.dtype} {materials0.shape[1::-1] if materials0.ndim >= 2 else materials0.shape}")
+
+    return SceneOutputs(
+        scene_id=inputs.scene_id,
+        disparity0=disparity0.astype(np.float32),
+        disparity1=disparity1.astype(np.float32),
+        fill0=fill0,
+        rectified=rectified,
+        calib=middlebury_calib(calib, disparity0),
+        materials0=materials0,
+        depth_cam3=depth_cam3,
+        image_cam3=image_cam3,
+        lightings=[int(k) for k in inputs.lightings],
+        objects=list(inputs.objects),
+        category=inputs.category,
+        table_angle_deg=float(inputs.table_angle_deg),
+        stats=stats,
+    )
+
+
+def object_points_mask(points_gt: np.ndarray, rig: Rig, background: BackgroundSpec,
+                       volume_wcs=None, *, seed: int = 0) -> np.ndarray:
+    """Which sensor1 points to annotate: inside the measuring volume, before the background.
+
+    Parameters
+    ----------
+    points_gt : ndarray (N, 3)
+        sensor1 points, gt frame (mm).
+    rig : Rig
+    background : BackgroundSpec
+    volume_wcs : (low, high) or None
+        Measuring volume in wcs (mm).
+    seed : int
+        RANSAC seed for ``background: auto``.
+
+    Returns
+    -------
+    ndarray of bool (N,)
+    """
+    T_gt_to_wcs = invert_transform(rig.T_wcs_to_gt)
+    points_wcs = apply_transform(T_gt_to_wcs, points_gt)
+    keep = np.ones(len(points_gt), dtype=bool)
+    if volume_wcs is not None:
+        keep = measuring_volume_mask(points_wcs, *volume_wcs)
+    plane = background_plane(points_wcs[keep], background, seed=seed)
+    keep[keep] = foreground_mask(points_wcs[keep], plane, background.tolerance_mm,
+                                 T_gt_to_wcs[:3, 3])
+    return keep
+
+
+def fill_maps(cloud_s: np.ndarray, calib, params: AnnotateParams):
+    """Dense left- and right-view disparity of sensor2's own (active-stereo) cloud.
+
+    The cloud has no raster of its own, so its projections are binned into square cells of
+    ``params.fill_cell_px`` pixels; the nearest point of each cell (largest disparity) takes
+    the cell as its raster index, and TMRP interpolates between neighbouring cells.
+
+    Returns
+    -------
+    fill_left, fill_right : ndarray (H, W) float64, NaN where the cloud gives nothing
+    """
+    width, height = calib.rect_size
+    projection = project_to_rectified(points_in_rectified(cloud_s, calib), calib)
+    valid = projection.valid
+    x_left, y = projection.x_left[valid], projection.y[valid]
+    x_right, disparity = projection.x_right[valid], projection.disparity[valid]
+    empty = np.full((height, width), np.nan)
+    if len(disparity) < 4:
+        return empty, empty.copy()
+    cells = np.floor(np.column_stack([x_left, y]) / params.fill_cell_px).astype(np.int64)
+    order = np.lexsort((-disparity, cells[:, 1], cells[:, 0]))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = np.any(np.diff(cells[order], axis=0) != 0, axis=1)
+    chosen = order[first]
+    if np.ptp(cells[chosen, 0]) < 1 or np.ptp(cells[chosen, 1]) < 1:
+        return empty, empty.copy()
+    maps = []
+    for x in (x_left, x_right):
+        maps.append(tmrp(np.column_stack([x[chosen], y[chosen]]), disparity[chosen],
+                         cells[chosen], (height, width), "max",
+                         max_value_jump=params.fill_max_value_jump))
+    return maps[0], maps[1]
+
+
+def mono_ground_truth(points_gt: np.ndarray, raster_index: np.ndarray, rig: Rig,
+                      camera3: MonoCamera, raw_image: np.ndarray, table_angle_deg: float):
+    """Depth ground truth for camera3 and its undistorted image (DESIGN.md §4.6, mono).
+
+    Points are carried into camera3 (``T_s_to_cam3 · T_gt_to_s(α)``), projected with its K
+    (the undistorted image's pinhole) and rasterised with TMRP, ``min`` filter (nearest
+    depth), valued with Z (mm).
+
+    Returns
+    -------
+    depth : ndarray (H3, W3) float32, NaN invalid
+    image : ndarray, the raw image undistorted with (K, D)
+    """
+    width, height = camera3.size
+    points_cam3 = apply_transform(camera3.T_s_to_cam3 @ rig.T_gt_to_s(table_angle_deg), points_gt)
+    positions, z = project_mono(points_cam3, camera3.K)
+    in_front = np.isfinite(z)
+    depth = np.full((height, width), np.nan, dtype=np.float32)
+    index = raster_index[in_front]
+    if in_front.sum() >= 4 and np.ptp(index[:, 0]) >= 1 and np.ptp(index[:, 1]) >= 1:
+        depth = tmrp(positions[in_front], z[in_front], index, (height, width),
+                     "min").astype(np.float32)
+    image = cv2.undistort(np.asarray(raw_image), np.asarray(camera3.K), np.asarray(camera3.D))
+    return depth, image
+
+
+def middlebury_calib(calib, disparity: np.ndarray) -> MiddleburyCalib:
+    """Middlebury ``calib.txt`` record of sensor2's rectification and a scene's disparity.
+
+    ``cam0``/``cam1`` are the left 3×3 blocks of P1/P2, ``doffs = cx2 - cx1``, baseline in
+    mm; ``vmin``/``vmax`` bound the valid ground truth and ``ndisp`` is the smallest multiple
+    of 16 above ``vmax`` (16 when the map is empty).
+    """
+    width, height = calib.rect_size
+    finite = disparity[np.isfinite(disparity)]
+    vmin = vmax = None
+    ndisp = _NDISP_STEP
+    if finite.size:
+        vmin = math.floor(float(finite.min()) * 100) / 100
+        vmax = math.ceil(float(finite.max()) * 100) / 100
+        ndisp = max(_NDISP_STEP, _NDISP_STEP * math.ceil((vmax + 1) / _NDISP_STEP))
+    return MiddleburyCalib(
+        cam0=np.asarray(calib.P1)[:, :3].copy(),
+        cam1=np.asarray(calib.P2)[:, :3].copy(),
+        doffs=calib.doffs,
+        baseline=calib.baseline,
+        width=int(width),
+        height=int(height),
+        ndisp=int(ndisp),
+        vmin=vmin,
+        vmax=vmax,
+    )
+
+
+def _rasterise(positions, values, raster_index, shape, params: AnnotateParams) -> np.ndarray:
+    """TMRP of the projected cloud; an empty or degenerate cloud gives an all-NaN map."""
+    if len(values) == 0:
+        return np.full(shape, np.nan)
+    index = np.asarray(raster_index)
+    if np.ptp(index[:, 0]) < 1 or np.ptp(index[:, 1]) < 1:
+        return np.full(shape, np.nan)
+    return tmrp(positions, values, index, shape, params.raster_filter,
+                max_value_jump=params.max_value_jump,
+                relative_value_jump=params.relative_value_jump)

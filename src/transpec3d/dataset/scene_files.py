@@ -1,0 +1,74 @@
+"""Write one scene's ground truth and images into its data-set folder (DESIGN.md §6.2).
+
+Files (names relative to ``scenes/<id>/``)::
+
+    im0_<kk>.png im1_<kk>.png   rectified left/right image, lighting kk
+    disp0GT.pfm disp1GT.pfm     left/right ground-truth disparity, float32, +inf invalid
+    disp0GT.png                 16-bit grey + alpha, grey = round(64 d), alpha 65535 valid
+    mask0.png                   8-bit, 255 where disp0GT is valid
+    calib.txt                   Middlebury calibration (cam0, cam1, doffs, baseline, ...)
+    fill0.png                   background fill only: 255 where disp0GT comes from the fill
+    materials0.png              with a class-mask source: material code per left pixel
+    depth_cam3GT.pfm im_cam3.png    mono variant: camera3 depth (mm) and undistorted image
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from transpec3d.dataset.groundtruth import SceneOutputs
+from transpec3d.dataset.layout import DISPARITY_PNG_SCALE, image_name, sha256_file, write_calib_txt
+from transpec3d.io.image import write_image
+from transpec3d.io.pfm import write_pfm
+from transpec3d.io.png16 import write_png16
+
+MASK_VALID = 255
+
+
+def write_scene_outputs(outputs: SceneOutputs, folder: str | os.PathLike) -> dict[str, str]:
+    """Write every file of a scene into `folder` (created if missing).
+
+    Parameters
+    ----------
+    outputs : SceneOutputs
+        From :func:`transpec3d.dataset.groundtruth.annotate_scene`.
+    folder : path
+        Destination folder; the batch writes into a temporary folder and renames it.
+
+    Returns
+    -------
+    dict
+        File name -> SHA-256 hex digest, sorted by name (the manifest's ``files``).
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for lighting, (left, right) in zip(outputs.lightings, outputs.rectified, strict=True):
+        write_image(folder / image_name(0, lighting), left)
+        write_image(folder / image_name(1, lighting), right)
+    write_pfm(folder / "disp0GT.pfm", outputs.disparity0)
+    write_png16(folder / "disp0GT.png", outputs.disparity0, DISPARITY_PNG_SCALE)
+    write_pfm(folder / "disp1GT.pfm", outputs.disparity1)
+    write_image(folder / "mask0.png", _mask(np.isfinite(outputs.disparity0)))
+    write_calib_txt(folder / "calib.txt", outputs.calib)
+    if outputs.fill0 is not None:
+        write_image(folder / "fill0.png", _mask(outputs.fill0))
+    if outputs.materials0 is not None:
+        write_image(folder / "materials0.png", outputs.materials0)
+    if outputs.depth_cam3 is not None:
+        write_pfm(folder / "depth_cam3GT.pfm", outputs.depth_cam3)
+        write_image(folder / "im_cam3.png", outputs.image_cam3)
+    return hash_scene_files(folder)
+
+
+def hash_scene_files(folder: str | os.PathLike) -> dict[str, str]:
+    """SHA-256 of every regular file in `folder` (not hidden ones), sorted by name."""
+    folder = Path(folder)
+    names = sorted(p.name for p in folder.iterdir() if p.is_file() and not p.name.startswith("."))
+    return {name: sha256_file(folder / name) for name in names}
+
+
+def _mask(flags: np.ndarray) -> np.ndarray:
+    return np.where(flags, MASK_VALID, 0).astype(np.uint8)

@@ -1,0 +1,508 @@
+"""``transpec3d annotate``: a capture directory and a rig file in, a stereo data set out.
+
+Every scene of ``CAPTURE/scenes/`` becomes one or more data-set scenes (one per sensor2
+capture, see below), computed in parallel processes by the pure
+:func:`transpec3d.dataset.groundtruth.annotate_scene` and written by
+:func:`transpec3d.dataset.scene_files.write_scene_outputs`.
+
+The batch is **atomic** and **resumable**: each scene is written into a hidden temporary
+folder that is renamed into place when complete, and ``dataset.json`` is rewritten
+(atomically, scenes sorted by id) after every finished scene. A rerun skips a scene whose
+manifest entry matches the current parameters, rig hash and scene description and whose
+files still have the recorded SHA-256; so a killed run followed by a rerun ends with the
+same manifest and files as one uninterrupted run.
+
+Several table angles from one thermal scan: ``scene.yaml`` may list
+``captures: [{table_angle_deg: 31.4, lightings: [0, 1], images: sensor2}, {table_angle_deg:
+61.4, lightings: [0, 1], images: sensor2_b, sensor2_cloud: cloud_b.ply, camera3:
+camera3_b.png}]``; each entry becomes the data-set scene ``<id>_a<jj>`` (jj = its position,
+two digits) with the same objects. Without ``captures`` the scene's own ``table_angle_deg``,
+``lightings`` (default: every ``sensor2/left_<kk>.png``), ``sensor2/``,
+``sensor2_cloud.ply`` and ``camera3.png`` make the data-set scene ``<id>``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import json
+import os
+import re
+import shutil
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from transpec3d.dataset.groundtruth import AnnotateParams, SceneInputs, annotate_scene
+from transpec3d.dataset.layout import (
+    Manifest,
+    SceneEntry,
+    read_manifest,
+    scene_dir,
+    sha256_file,
+    write_manifest,
+)
+from transpec3d.dataset.scene_files import write_scene_outputs
+from transpec3d.errors import InputError, TranspecError
+from transpec3d.io.atomic import write_bytes_atomic
+from transpec3d.io.image import read_image
+from transpec3d.io.ply import read_ply
+from transpec3d.io.yamlio import load_yaml, require
+from transpec3d.rig.background import BackgroundSpec, parse_background
+from transpec3d.rig.model import MonoCamera, Rig
+from transpec3d.rig.rigfile import load_rig
+
+RIG_FILE = "rig.yaml"
+_PARTIAL_PREFIX = ".partial-"
+_REPLACED_PREFIX = ".replaced-"
+_LEFT_IMAGE = re.compile(r"left_(\d{2})\.png")
+
+
+@dataclass(frozen=True)
+class CaptureSettings:
+    """What ``capture.yaml`` and ``calibration/`` say about every scene."""
+
+    root: Path
+    background: BackgroundSpec
+    volume_wcs: tuple | None
+    camera3: MonoCamera | None
+
+
+@dataclass(frozen=True)
+class SceneJob:
+    """One data-set scene to make: which files of which capture scene, at which angle."""
+
+    scene_id: str
+    source_id: str
+    table_angle_deg: float
+    lightings: tuple
+    images_dir: str
+    sensor2_cloud: str | None
+    camera3_image: str | None
+    objects: tuple
+    category: dict | None
+
+    def describe(self) -> dict:
+        """The manifest fields this job fixes (compared on resume)."""
+        return {"category": _category(self.category), "objects": [dict(o) for o in self.objects],
+                "lightings": list(self.lightings), "table_angle_deg": float(self.table_angle_deg)}
+
+
+@dataclass
+class AnnotateResult:
+    """What :func:`annotate_capture` did.
+
+    Attributes
+    ----------
+    dataset : Path
+    annotated, skipped : list of str
+        Scene ids computed in this run / kept from an earlier run.
+    seconds : dict
+        Seconds per stage summed over the annotated scenes (``read``, ``transform``,
+        ``tmrp_left``, ``tmrp_right``, ``rectify``, ``write`` ...); ``wall`` is the whole run.
+    parameters : dict
+        The manifest's ``parameters``.
+    """
+
+    dataset: Path
+    annotated: list = field(default_factory=list)
+    skipped: list = field(default_factory=list)
+    seconds: dict = field(default_factory=dict)
+    parameters: dict = field(default_factory=dict)
+
+
+def annotate_capture(capture_dir, rig_path, out_dir, *, workers=None, progress=None,
+                     class_masks=None, background=None, **params) -> AnnotateResult:
+    """Annotate every scene of a capture into a data set.
+
+    Parameters
+    ----------
+    capture_dir : path
+        Capture directory (DESIGN.md §6.1).
+    rig_path : path
+        Rig file from ``transpec3d calibrate``; copied to ``out_dir/rig.yaml``.
+    out_dir : path
+        Data-set directory (created; an earlier run's results are reused where valid).
+    workers : int, optional
+        Worker processes; default ``os.cpu_count()``; 1 runs in this process.
+    progress : callable, optional
+        ``progress(done, total, scene_id, status)`` after each scene, status ``"done"`` or
+        ``"skipped"``.
+    class_masks : path, optional
+        Folder with ``<scene id>/materials.png`` (8-bit material codes in the rectified left
+        view, e.g. the simulator's ``truth/scenes``), copied to ``materials0.png``.
+    background : None, str or dict, optional
+        Overrides ``capture.yaml``'s ``background`` (same forms).
+    **params
+        Fields of :class:`~transpec3d.dataset.groundtruth.AnnotateParams`.
+
+    Returns
+    -------
+    AnnotateResult
+
+    Raises
+    ------
+    InputError
+        Missing or malformed capture files, rig file or class masks.
+    """
+    start = time.perf_counter()
+    annotate_params = _make_params(params)
+    settings = read_capture_settings(capture_dir, background)
+    rig_path = Path(rig_path)
+    rig = load_rig(rig_path)
+    if settings.camera3 is not None and rig.camera3 is None:
+        rig = replace(rig, camera3=settings.camera3)
+    jobs = scene_jobs(settings.root)
+    class_root = None if class_masks is None else Path(class_masks)
+    if class_root is not None and not class_root.is_dir():
+        raise InputError(class_root, "class-mask folder not found")
+
+    out = Path(out_dir)
+    (out / "scenes").mkdir(parents=True, exist_ok=True)
+    _remove_leftovers(out / "scenes")
+    rig_bytes = rig_path.read_bytes()
+    write_bytes_atomic(out / RIG_FILE, rig_bytes)
+    rig_sha = sha256_file(out / RIG_FILE)
+    parameters = _manifest_parameters(annotate_params, settings, class_root)
+    manifest = Manifest(parameters=parameters, rig={"file": RIG_FILE, "sha256": rig_sha})
+
+    reusable = _reusable_entries(out, manifest, jobs)
+    entries = {scene_id: entry for scene_id, entry in reusable.items()}
+    result = AnnotateResult(dataset=out, parameters=parameters)
+    result.skipped = sorted(reusable)
+    todo = [job for job in jobs if job.scene_id not in reusable]
+    total = len(jobs)
+    done = 0
+    for scene_id in result.skipped:
+        done += 1
+        if progress is not None:
+            progress(done, total, scene_id, "skipped")
+    _write_sorted_manifest(out, manifest, entries)
+
+    task = _SceneTask(settings, rig, rig_sha, annotate_params, class_root, out)
+    for entry, seconds in _run(task, todo, workers):
+        entries[entry.id] = entry
+        _write_sorted_manifest(out, manifest, entries)
+        for stage, value in seconds.items():
+            result.seconds[stage] = result.seconds.get(stage, 0.0) + value
+        result.annotated.append(entry.id)
+        done += 1
+        if progress is not None:
+            progress(done, total, entry.id, "done")
+    result.annotated.sort()
+    result.seconds["wall"] = time.perf_counter() - start
+    return result
+
+
+def read_capture_settings(capture_dir, background=None) -> CaptureSettings:
+    """Read ``capture.yaml`` (and ``calibration/camera3.yaml`` when present).
+
+    Parameters
+    ----------
+    capture_dir : path
+    background : optional
+        Replaces the file's ``background`` value.
+    """
+    root = Path(capture_dir)
+    path = root / "capture.yaml"
+    if not root.is_dir():
+        raise InputError(root, "capture directory not found")
+    config = load_yaml(path)
+    version = require(config, "format_version", int, path)
+    if version != 1:
+        raise InputError(path, f"format_version {version} is not supported (expected 1)")
+    try:
+        spec = parse_background(config.get("background") if background is None else background)
+    except TranspecError as error:
+        raise InputError(path, str(error)) from None
+    volume = None
+    if config.get("measuring_volume_wcs") is not None:
+        section = require(config, "measuring_volume_wcs", dict, path)
+        low = require(section, "min", (3,), path, where="measuring_volume_wcs")
+        high = require(section, "max", (3,), path, where="measuring_volume_wcs")
+        if np.any(high < low):
+            raise InputError(path, "measuring_volume_wcs: min must not exceed max")
+        volume = (low, high)
+    return CaptureSettings(root, spec, volume, _read_camera3(root / "calibration" / "camera3.yaml"))
+
+
+def scene_jobs(capture_dir) -> list[SceneJob]:
+    """The data-set scenes of a capture, sorted by id (see the module docstring)."""
+    scenes_root = Path(capture_dir) / "scenes"
+    if not scenes_root.is_dir():
+        raise InputError(scenes_root, "no scenes folder in the capture")
+    jobs = []
+    for folder in sorted(p for p in scenes_root.iterdir() if p.is_dir()):
+        jobs.extend(_jobs_of_scene(folder))
+    if not jobs:
+        raise InputError(scenes_root, "the capture has no scenes (scenes/<id>/scene.yaml)")
+    ids = [job.scene_id for job in jobs]
+    clash = sorted({i for i in ids if ids.count(i) > 1})
+    if clash:
+        raise InputError(scenes_root, f"two captures make the data-set scene {clash[0]!r}")
+    return sorted(jobs, key=lambda job: job.scene_id)
+
+
+def load_scene_inputs(settings: CaptureSettings, job: SceneJob, class_root=None) -> SceneInputs:
+    """Read the files of one job into a :class:`SceneInputs`."""
+    folder = settings.root / "scenes" / job.source_id
+    cloud_path = folder / "sensor1.ply"
+    columns = read_ply(cloud_path, properties=["x", "y", "z", "raster_x", "raster_y"])
+    points = np.column_stack([columns["x"], columns["y"], columns["z"]]).astype(np.float64)
+    raster_index = np.column_stack([columns["raster_x"], columns["raster_y"]])
+    images = []
+    for k in job.lightings:
+        images.append(tuple(_grey(folder / job.images_dir / f"{side}_{k:02d}.png")
+                            for side in ("left", "right")))
+    cloud = None
+    if job.sensor2_cloud is not None and (folder / job.sensor2_cloud).is_file():
+        xyz = read_ply(folder / job.sensor2_cloud, properties=["x", "y", "z"])
+        cloud = np.column_stack([xyz["x"], xyz["y"], xyz["z"]]).astype(np.float64)
+    camera3_image = None
+    if job.camera3_image is not None and (folder / job.camera3_image).is_file():
+        camera3_image = read_image(folder / job.camera3_image)
+    materials = None
+    if class_root is not None and (class_root / job.scene_id / "materials.png").is_file():
+        materials = read_image(class_root / job.scene_id / "materials.png")
+    return SceneInputs(
+        scene_id=job.scene_id, table_angle_deg=job.table_angle_deg, lightings=list(job.lightings),
+        raw_images=images, points_gt=points, raster_index=raster_index,
+        background=settings.background, volume_wcs=settings.volume_wcs,
+        objects=[dict(o) for o in job.objects], category=job.category, sensor2_cloud_s=cloud,
+        camera3_image=camera3_image, materials=materials,
+    )
+
+
+# --- the batch -----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _SceneTask:
+    """Everything a worker needs besides the job; pickled once per scene."""
+
+    settings: CaptureSettings
+    rig: Rig
+    rig_sha: str
+    params: AnnotateParams
+    class_root: Path | None
+    out: Path
+
+    def __call__(self, job: SceneJob):
+        seconds = {}
+        clock = time.perf_counter()
+        inputs = load_scene_inputs(self.settings, job, self.class_root)
+        seconds["read"] = time.perf_counter() - clock
+        outputs = annotate_scene(inputs, self.rig, self.params,
+                                 maps=_rectification_maps(self.rig_sha, self.rig))
+        seconds.update(outputs.stats["seconds"])
+        clock = time.perf_counter()
+        scenes = self.out / "scenes"
+        partial = scenes / f"{_PARTIAL_PREFIX}{job.scene_id}-{os.getpid()}"
+        if partial.exists():
+            shutil.rmtree(partial)
+        files = write_scene_outputs(outputs, partial)
+        _move_into_place(partial, scene_dir(self.out, job.scene_id))
+        seconds["write"] = time.perf_counter() - clock
+        described = job.describe()
+        entry = SceneEntry(
+            id=job.scene_id, split=None, category=described["category"],
+            objects=described["objects"], lightings=described["lightings"],
+            table_angle_deg=described["table_angle_deg"], image_size=outputs.image_size,
+            density=round(outputs.density, 6), files=files,
+        )
+        return entry, seconds
+
+
+_MAPS_CACHE: dict = {}
+
+
+def _rectification_maps(rig_sha: str, rig: Rig):
+    """Rectification maps of the rig, computed once per process."""
+    if rig_sha not in _MAPS_CACHE:
+        from transpec3d.stereo.rectify import rectification_maps
+        _MAPS_CACHE.clear()
+        _MAPS_CACHE[rig_sha] = rectification_maps(rig.sensor2)
+    return _MAPS_CACHE[rig_sha]
+
+
+def _run(task: _SceneTask, jobs: list, workers):
+    """Yield ``(entry, seconds)`` per job as they finish (in this process when workers=1)."""
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    if workers < 1:
+        raise TranspecError(f"workers must be at least 1, got {workers}")
+    if workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            yield task(job)
+        return
+    with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+        futures = [pool.submit(task, job) for job in jobs]
+        try:
+            for future in concurrent.futures.as_completed(futures):
+                yield future.result()
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+
+
+def _move_into_place(partial: Path, target: Path) -> None:
+    """Rename the finished temporary folder onto the scene folder (replacing an old one)."""
+    if target.exists():
+        replaced = target.with_name(f"{_REPLACED_PREFIX}{target.name}-{os.getpid()}")
+        os.replace(target, replaced)
+        os.replace(partial, target)
+        shutil.rmtree(replaced)
+    else:
+        os.replace(partial, target)
+
+
+def _remove_leftovers(scenes: Path) -> None:
+    """Delete temporary folders a killed run left behind."""
+    for path in scenes.iterdir():
+        if path.is_dir() and path.name.startswith((_PARTIAL_PREFIX, _REPLACED_PREFIX)):
+            shutil.rmtree(path)
+
+
+def _write_sorted_manifest(out: Path, manifest: Manifest, entries: dict) -> None:
+    manifest.scenes = [entries[scene_id] for scene_id in sorted(entries)]
+    write_manifest(out, manifest)
+
+
+def _reusable_entries(out: Path, manifest: Manifest, jobs: list) -> dict:
+    """Entries of an earlier run that are still valid, by scene id."""
+    try:
+        old = read_manifest(out)
+    except InputError:
+        return {}
+    if (old.parameters != manifest.parameters or old.rig != manifest.rig
+            or old.tool != manifest.tool):
+        return {}
+    candidates = []
+    for job in jobs:
+        try:
+            entry = old.scene(job.scene_id)
+        except KeyError:
+            continue
+        if _entry_describes(entry, job):
+            candidates.append(entry)
+    with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        intact = list(pool.map(lambda entry: _files_intact(out, entry), candidates))
+    return {entry.id: entry for entry, ok in zip(candidates, intact, strict=True) if ok}
+
+
+def _entry_describes(entry: SceneEntry, job: SceneJob) -> bool:
+    described = job.describe()
+    return (entry.category == described["category"] and entry.objects == described["objects"]
+            and entry.lightings == described["lightings"]
+            and entry.table_angle_deg == described["table_angle_deg"])
+
+
+def _files_intact(out: Path, entry: SceneEntry) -> bool:
+    folder = scene_dir(out, entry.id)
+    if not folder.is_dir():
+        return False
+    present = {p.name for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")}
+    if present != set(entry.files):
+        return False
+    return all(sha256_file(folder / name) == digest for name, digest in entry.files.items())
+
+
+# --- capture files -------------------------------------------------------------------------
+
+def _make_params(params: dict) -> AnnotateParams:
+    known = AnnotateParams.__dataclass_fields__
+    unknown = sorted(set(params) - set(known))
+    if unknown:
+        raise TranspecError(f"unknown annotation parameter {unknown[0]!r}")
+    annotate_params = AnnotateParams(**params)
+    from transpec3d.raster.tmrp import RASTER_FILTERS
+    if annotate_params.raster_filter not in RASTER_FILTERS:
+        raise TranspecError(f"unknown raster filter {annotate_params.raster_filter!r}")
+    return annotate_params
+
+
+def _manifest_parameters(params: AnnotateParams, settings: CaptureSettings, class_root) -> dict:
+    volume = None
+    if settings.volume_wcs is not None:
+        volume = {"min": [float(v) for v in settings.volume_wcs[0]],
+                  "max": [float(v) for v in settings.volume_wcs[1]]}
+    parameters = dict(params.to_dict())
+    parameters.update(background=settings.background.to_dict(), measuring_volume_wcs=volume,
+                      class_masks=class_root is not None)
+    # The manifest stores JSON; compare like with like on resume.
+    return json.loads(json.dumps(parameters))
+
+
+def _category(category) -> dict:
+    if not isinstance(category, dict):
+        return {"top": "unknown", "sub": "unknown"}
+    return {"top": str(category.get("top", "unknown")), "sub": str(category.get("sub", "unknown"))}
+
+
+def _jobs_of_scene(folder: Path) -> list[SceneJob]:
+    path = folder / "scene.yaml"
+    config = load_yaml(path)
+    objects = config.get("objects") or []
+    if not isinstance(objects, list) or not all(isinstance(o, dict) and "id" in o for o in objects):
+        raise InputError(path, "objects: expected a list of mappings with at least an id")
+    objects = tuple({"id": str(o["id"]), "name": str(o.get("name", o["id"])),
+                     "material": str(o.get("material", "unknown"))} for o in objects)
+    category = config.get("category")
+    if category is not None and not isinstance(category, dict):
+        raise InputError(path, "category: expected a mapping with top and sub")
+    captures = config.get("captures")
+    if captures is None:
+        angle = require(config, "table_angle_deg", float, path)
+        lightings = _lightings(config, path, folder / "sensor2", "")
+        return [SceneJob(folder.name, folder.name, angle, lightings, "sensor2",
+                         "sensor2_cloud.ply", "camera3.png", objects, category)]
+    if not isinstance(captures, list) or not captures:
+        raise InputError(path, "captures: expected a non-empty list of mappings")
+    jobs = []
+    for j, capture in enumerate(captures):
+        where = f"captures[{j}]"
+        if not isinstance(capture, dict):
+            raise InputError(path, f"{where}: expected a mapping")
+        angle = require(capture, "table_angle_deg", float, path, where=where)
+        images = str(capture.get("images", "sensor2"))
+        lightings = _lightings(capture, path, folder / images, where)
+        scene_id = folder.name if len(captures) == 1 else f"{folder.name}_a{j:02d}"
+        jobs.append(SceneJob(scene_id, folder.name, angle, lightings, images,
+                             capture.get("sensor2_cloud"), capture.get("camera3"), objects,
+                             category))
+    return jobs
+
+
+def _lightings(config: dict, path: Path, images: Path, where: str) -> tuple:
+    if "lightings" in config:
+        values = require(config, "lightings", list, path, where=where)
+        if not values or not all(isinstance(k, int) and not isinstance(k, bool) and 0 <= k < 100
+                                 for k in values):
+            raise InputError(path, f"{where + '.' if where else ''}lightings: expected a list of "
+                                   "integers 0..99")
+        return tuple(values)
+    found = sorted(int(m.group(1)) for p in images.glob("left_*.png")
+                   if (m := _LEFT_IMAGE.fullmatch(p.name)))
+    if not found:
+        raise InputError(images, "no sensor2 images left_<kk>.png here")
+    return tuple(found)
+
+
+def _grey(path: Path) -> np.ndarray:
+    if not path.is_file():
+        raise InputError(path, "sensor2 image missing for a listed lighting")
+    image = read_image(path)
+    if image.ndim != 2:
+        image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    return image
+
+
+def _read_camera3(path: Path) -> MonoCamera | None:
+    if not path.is_file():
+        return None
+    data = load_yaml(path)
+    size = require(data, "size", (2,), path)
+    return MonoCamera(K=require(data, "K", (3, 3), path), D=require(data, "D", (-1,), path),
+                      size=(int(size[0]), int(size[1])),
+                      T_s_to_cam3=require(data, "T_s_to_cam3", (4, 4), path))
