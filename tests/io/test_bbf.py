@@ -87,7 +87,9 @@ def test_missing_file(tmp_path):
         read_bbf(tmp_path / "none.bbf")
 
 
-@pytest.mark.parametrize("image", [np.zeros(3), np.zeros((2, 2), np.int16), np.zeros((2, 2), np.float16)])
+@pytest.mark.parametrize(
+    "image", [np.zeros(3), np.zeros((2, 2), np.int16), np.zeros((2, 2), np.float16)]
+)
 def test_write_rejects_what_bbf_cannot_hold(tmp_path, image):
     with pytest.raises(ValueError):
         write_bbf(tmp_path / "x.bbf", image)

@@ -7,7 +7,9 @@ from transpec3d.errors import InputError
 from transpec3d.io.npyio import read_npy, write_npy
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(array=hnp.arrays(hnp.scalar_dtypes(), hnp.array_shapes(min_dims=0, max_dims=3, min_side=0)))
 def test_round_trip_exactly_at_the_given_path(tmp_path, array):
     path = tmp_path / "a.data"  # no .npy suffix added

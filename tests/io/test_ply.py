@@ -144,7 +144,9 @@ def test_mesh_faces_before_vertices_are_skipped(tmp_path, text, byte_order, leng
     face = np.empty(len(lengths), dtype=[("vertex_indices", "O"), ("flag", "u1")])
     for i, n in enumerate(lengths):
         face[i] = (np.arange(n, dtype=np.int32), i)
-    elements = [plyfile.PlyElement.describe(face, "face"), plyfile.PlyElement.describe(vertex, "vertex")]
+    elements = [
+        plyfile.PlyElement.describe(face, "face"), plyfile.PlyElement.describe(vertex, "vertex")
+    ]
     path = tmp_path / "mesh.ply"
     plyfile.PlyData(elements, text=text, byte_order=byte_order).write(str(path))
     v = read_ply(path, properties=["y", "x"])
@@ -202,9 +204,11 @@ def good_header(fmt="binary_little_endian", count=2):
         (b"ply\nformat ascii 2.0\nend_header\n", "version"),
         (b"ply\nformat ascii 1.0\nelement vertex -1\nend_header\n", "non-negative integer"),
         (b"ply\nformat ascii 1.0\nproperty float x\nend_header\n", "before any 'element'"),
-        (b"ply\nformat ascii 1.0\nelement v 0\nproperty int64 x\nend_header\n", "unknown type 'int64'"),
-        (b"ply\nformat ascii 1.0\nelement v 0\nproperty float x\nproperty float x\nend_header\n", "twice"),
-        (b"ply\nformat ascii 1.0\nelement v 0\nproperty list float int x\nend_header\n", "integer type"),
+        (b"ply\nformat ascii 1.0\nelement v 0\nproperty int64 x\nend_header\n", "type 'int64'"),
+        (b"ply\nformat ascii 1.0\nelement v 0\nproperty float x\nproperty float x\nend_header\n",
+         "twice"),
+        (b"ply\nformat ascii 1.0\nelement v 0\nproperty list float int x\nend_header\n",
+         "integer type"),
         (b"ply\nformat ascii 1.0\nvertices 3\nend_header\n", "unknown keyword 'vertices'"),
         (b"ply\nformat ascii 1.0\ncomment \xff\nend_header\n", "non-ASCII"),
         (good_header() + b"\0" * 23, "truncated"),
@@ -238,7 +242,9 @@ def sample_file(fmt: str) -> bytes:
     vertex = np.array([(0.5, -3, 7), (1e10, 4, 255), (-2.0, 0, 1)],
                       dtype=[("x", "f8"), ("n", "i4"), ("c", "u1")])  # fmt: skip
     face = np.array([([0, 1, 2],), ([2, 1, 0, 1],)], dtype=[("vertex_indices", "O")])
-    elements = [plyfile.PlyElement.describe(vertex, "vertex"), plyfile.PlyElement.describe(face, "face")]
+    elements = [
+        plyfile.PlyElement.describe(vertex, "vertex"), plyfile.PlyElement.describe(face, "face")
+    ]
     data = plyfile.PlyData(elements, text=fmt == "ascii", byte_order=">" if "big" in fmt else "<")
     import io
 

@@ -115,12 +115,19 @@ def test_layouts_are_not_confused(tmp_path):
 
 
 # A small interlaced grey + alpha file with a scale chunk, straight from the encoder.
-SAMPLE = png16._encode_png(np.arange(24, dtype=np.uint16).reshape(3, 4, 2), {SCALE_KEY: "2.0"}, True)
+SAMPLE = png16._encode_png(
+    np.arange(24, dtype=np.uint16).reshape(3, 4, 2), {SCALE_KEY: "2.0"}, interlace=True
+)
 
 
 @pytest.mark.parametrize(
     ("content", "phrase"),
-    [(b"", "empty"), (b"GIF89a", "not a PNG"), (SAMPLE[:-5], "truncated"), (SAMPLE[:40], "truncated")],
+    [
+        (b"", "empty"),
+        (b"GIF89a", "not a PNG"),
+        (SAMPLE[:-5], "truncated"),
+        (SAMPLE[:40], "truncated"),
+    ],
 )
 def test_bad_files(tmp_path, content, phrase):
     path = tmp_path / "bad.png"
@@ -133,7 +140,11 @@ def test_bad_files(tmp_path, content, phrase):
 
 
 @SETTINGS
-@given(position=st.integers(0, len(SAMPLE) - 1), flip=st.integers(1, 255), keep=st.integers(0, len(SAMPLE) - 1))
+@given(
+    position=st.integers(0, len(SAMPLE) - 1),
+    flip=st.integers(1, 255),
+    keep=st.integers(0, len(SAMPLE) - 1),
+)
 def test_any_damage_or_truncation_raises_png_error(tmp_path, position, flip, keep):
     data = bytearray(SAMPLE)
     data[position] ^= flip  # every byte is covered by the signature or a CRC

@@ -38,15 +38,58 @@ def test_numpy_values_become_plain_yaml_in_block_style(tmp_path):
 finite_or_not = st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=True)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(values=st.lists(finite_or_not, max_size=8), scalar=finite_or_not, key=st.text(max_size=10))
 def test_floats_round_trip_bit_exactly(tmp_path, values, scalar, key):
     path = tmp_path / "f.yaml"
     save_yaml(path, {"values": np.array(values), "scalar": scalar, "nested": {key: [values]}})
     loaded = load_yaml(path)
     for got, want in zip(loaded["values"] + [loaded["scalar"]], values + [scalar]):
-        assert (math.isnan(got) and math.isnan(want)) or (got == want and math.copysign(1, got) == math.copysign(1, want))
+        if math.isnan(want):
+            assert math.isnan(got)
+        else:
+            assert got == want and math.copysign(1, got) == math.copysign(1, want)
     assert list(loaded["nested"]) == [key]
+
+
+scalars = st.one_of(
+    st.floats(allow_nan=False), st.integers(-(2**70), 2**70), st.text(max_size=8), st.booleans(),
+    st.none(),
+)  # fmt: skip
+trees = st.recursive(
+    scalars,
+    lambda children: st.one_of(
+        st.lists(children, max_size=4), st.dictionaries(st.text(max_size=6), children, max_size=4)
+    ),
+    max_leaves=12,
+)
+
+
+def assert_same_tree(got, want):
+    """Equal, with the same types and the same key order at every level."""
+    assert type(got) is type(want)
+    if isinstance(want, dict):
+        assert list(got) == list(want)
+        for key in want:
+            assert_same_tree(got[key], want[key])
+    elif isinstance(want, list):
+        assert len(got) == len(want)
+        for g, w in zip(got, want):
+            assert_same_tree(g, w)
+    else:
+        assert got == want
+
+
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(data=st.dictionaries(st.text(max_size=6), trees, max_size=5))
+def test_any_tree_of_plain_values_round_trips(tmp_path, data):
+    path = tmp_path / "t.yaml"
+    save_yaml(path, data)
+    assert_same_tree(load_yaml(path), data)
 
 
 def test_unsupported_values_are_rejected_without_a_file(tmp_path):
@@ -117,9 +160,9 @@ def test_require_returns_checked_values():
     ("key", "kind", "message"),
     [
         ("K1", (4, 4), "rig.yaml: sensor2.K1: expected a 4x4 matrix of numbers, got a 3x3 matrix"),
-        ("T", (3, 3), "rig.yaml: sensor2.T: expected a 3x3 matrix of numbers, got a list of 3 items"),
+        ("T", (3, 3), "rig.yaml: sensor2.T: expected a 3x3 matrix of numbers, got a list of 3"),
         ("bad", (3, 3), "sensor2.bad: expected a 3x3 matrix of numbers, got a 3x2 matrix"),
-        ("ragged", (2, 2), "sensor2.ragged: expected a 2x2 matrix of numbers, got a list of 2 items"),
+        ("ragged", (2, 2), "sensor2.ragged: expected a 2x2 matrix of numbers, got a list of 2"),
         ("words", (3,), "sensor2.words: expected a list of 3 numbers, got a list of 3 items"),
         ("name", float, "sensor2.name: expected a number, got the string 'left'"),
         ("flag", int, "sensor2.flag: expected an integer, got the boolean True"),
@@ -135,5 +178,6 @@ def test_require_errors_name_file_and_dotted_key(key, kind, message):
 
 
 def test_require_on_something_that_is_not_a_mapping():
-    with pytest.raises(InputError, match="rig.yaml: axis: expected a mapping, got a list of 3 items"):
+    message = "rig.yaml: axis: expected a mapping, got a list of 3 items"
+    with pytest.raises(InputError, match=message):
         require([1, 2, 3], "point", (3,), "rig.yaml", where="axis")

@@ -83,14 +83,15 @@ def read_bbf(path: str | os.PathLike) -> np.ndarray:
     is_float = bool(flags & FLAG_FLOAT)
     if size not in (_FLOAT_SIZES if is_float else _INT_SIZES) or channels == 0:
         kind = "float" if is_float else "integer"
-        raise BbfError(path, f"unsupported BBF value type: {channels} {kind} channel(s) of {size} bytes")
+        raise BbfError(
+            path, f"unsupported BBF value type: {channels} {kind} channel(s) of {size} bytes"
+        )
     expected = width * height * channels * size
     available = len(data) - _HEADER.size
     if available != expected:
-        problem = "truncated BBF data" if available < expected else "extra bytes after the BBF data"
-        raise BbfError(
-            path, f"{problem}: a {width}x{height}x{channels} image needs {expected} bytes, found {available}"
-        )
+        problem = "truncated BBF data" if available < expected else "extra bytes after the data"
+        size_text = f"a {width}x{height}x{channels} image needs {expected} bytes"
+        raise BbfError(path, f"{problem}: {size_text}, found {available}")
     order = "<" if flags & FLAG_LITTLE_ENDIAN else ">"
     dtype = np.dtype(f"{order}{'f' if is_float else 'u'}{size}")
     pixels = np.frombuffer(data, dtype, width * height * channels, _HEADER.size)

@@ -50,4 +50,5 @@ def read_npy(path: str | os.PathLike) -> np.ndarray:
     except IsADirectoryError:
         raise InputError(path, "is a directory, not a .npy file") from None
     except (ValueError, EOFError, OSError) as error:
-        raise InputError(path, f"cannot read the .npy array (damaged or truncated?): {error}") from None
+        problem = f"cannot read the .npy array (damaged or truncated?): {error}"
+        raise InputError(path, problem) from None

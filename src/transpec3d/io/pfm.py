@@ -67,15 +67,15 @@ def read_pfm(path: str | os.PathLike) -> np.ndarray:
     except ValueError:
         raise PfmError(path, f"bad PFM scale {scale_text.decode()!r}") from None
     if scale == 0 or not np.isfinite(scale):
-        raise PfmError(path, f"PFM scale must be a non-zero number (its sign gives the byte order), got {scale}")
+        problem = "the PFM scale must be a non-zero number (its sign gives the byte order)"
+        raise PfmError(path, f"{problem}, got {scale}")
     channels = 3 if magic == b"PF" else 1
     expected = width * height * channels * 4
     available = len(data) - match.end()
     if available != expected:
-        problem = "truncated PFM data" if available < expected else "extra bytes after the PFM data"
-        raise PfmError(
-            path, f"{problem}: a {width}x{height}x{channels} image needs {expected} bytes, found {available}"
-        )
+        problem = "truncated PFM data" if available < expected else "extra bytes after the data"
+        size_text = f"a {width}x{height}x{channels} image needs {expected} bytes"
+        raise PfmError(path, f"{problem}: {size_text}, found {available}")
     dtype = np.dtype("<f4" if scale < 0 else ">f4")
     pixels = np.frombuffer(data, dtype, width * height * channels, match.end())
     shape = (height, width, 3) if channels == 3 else (height, width)

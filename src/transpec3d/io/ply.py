@@ -183,7 +183,8 @@ def write_ply(
     header = ("\n".join(lines) + "\n").encode("ascii")
 
     endian = _ENDIAN[fmt]
-    record = np.empty(count, np.dtype([(n, v.dtype.newbyteorder(endian)) for n, v in arrays.items()]))
+    record_dtype = np.dtype([(n, v.dtype.newbyteorder(endian)) for n, v in arrays.items()])
+    record = np.empty(count, record_dtype)
     for name, values in arrays.items():
         record[name] = values
     with atomic_path(path) as tmp, open(tmp, "wb") as file:
@@ -327,8 +328,9 @@ def _read_binary(path: str, file, header: _Header, target: _Element) -> dict[str
     offset = 0
     columns = None
     for element in header.elements:
-        offset, read = _walk_binary_element(path, buffer, offset, element, endian, element is target)
-        if element is target:
+        keep = element is target
+        offset, read = _walk_binary_element(path, buffer, offset, element, endian, keep)
+        if keep:
             columns = read
     _check_size(path, len(buffer), offset)
     return columns
@@ -367,88 +369,69 @@ def _walk_binary_element(
         if not keep:
             return end, None
         return end, _native_columns(np.frombuffer(buffer, record_dtype, element.count, offset))
-    # Meshes nearly always have the same list length in every row (triangles): guess it from
-    # the first row, decode all rows at once and confirm; fall back to row by row otherwise.
-    first_row_counts = _row_list_counts(path, buffer, offset, element, endian)
-    fixed = np.dtype(
-        [
-            item
-            for p in element.properties
-            for item in (
-                [(f"{p.name} count", p.count_dtype.newbyteorder(endian)),
-                 (p.name, p.dtype.newbyteorder(endian), (first_row_counts[p.name],))]
-                if p.is_list
-                else [(p.name, p.dtype.newbyteorder(endian))]
-            )
-        ]
-    )  # fmt: skip
+    # Meshes nearly always have the same list length in every row (triangles): take the lengths
+    # of the first row, decode all rows at once and confirm; fall back to row by row otherwise.
+    _, first_row = _read_row(path, buffer, offset, element, endian)
+    lengths = {p.name: len(first_row[p.name]) for p in element.properties if p.is_list}
+    fixed = _fixed_length_dtype(element, endian, lengths)
     end = offset + element.count * fixed.itemsize
     if end <= len(buffer):
         rows = np.frombuffer(buffer, fixed, element.count, offset)
-        if all(
-            np.all(rows[f"{p.name} count"] == first_row_counts[p.name])
-            for p in element.properties
-            if p.is_list
-        ):
+        if all(np.all(rows[f"{name} count"] == n) for name, n in lengths.items()):
             if not keep:
                 return end, None
             return end, {
-                p.name: _object_rows(rows[p.name].astype(p.dtype)) if p.is_list
+                p.name: _object_rows(rows[p.name].astype(p.dtype))
+                if p.is_list
                 else rows[p.name].astype(p.dtype)
                 for p in element.properties
-            }  # fmt: skip
-    return _walk_rows(path, buffer, offset, element, endian, keep)
-
-
-def _row_list_counts(path, buffer, offset, element, endian) -> dict[str, int]:
-    counts = {}
-    for p in element.properties:
-        if p.is_list:
-            _need(path, buffer, offset + p.count_dtype.itemsize, element)
-            (count,) = struct.unpack_from(endian + p.count_dtype.char, buffer, offset)
-            if count < 0:
-                raise PlyError(path, f"negative list length {count} in element {element.name!r}")
-            counts[p.name] = count
-            offset += p.count_dtype.itemsize + count * p.dtype.itemsize
-            _need(path, buffer, offset, element)
-        else:
-            offset += p.dtype.itemsize
-    return counts
-
-
-def _walk_rows(path, buffer, offset, element, endian, keep):
-    """Row by row, for lists of varying length."""
+            }
     values: dict[str, list] = {p.name: [] for p in element.properties}
     for _ in range(element.count):
-        for p in element.properties:
-            if p.is_list:
-                _need(path, buffer, offset + p.count_dtype.itemsize, element)
-                (count,) = struct.unpack_from(endian + p.count_dtype.char, buffer, offset)
-                if count < 0:
-                    raise PlyError(
-                        path, f"negative list length {count} in element {element.name!r}"
-                    )
-                offset += p.count_dtype.itemsize
-                end = offset + count * p.dtype.itemsize
-                _need(path, buffer, end, element)
-                if keep:
-                    item_dtype = p.dtype.newbyteorder(endian)
-                    values[p.name].append(
-                        np.frombuffer(buffer, item_dtype, count, offset).astype(p.dtype)
-                    )
-                offset = end
-            else:
-                end = offset + p.dtype.itemsize
-                _need(path, buffer, end, element)
-                if keep:
-                    values[p.name].append(struct.unpack_from(endian + p.dtype.char, buffer, offset)[0])
-                offset = end
+        offset, row = _read_row(path, buffer, offset, element, endian)
+        if keep:
+            for name, value in row.items():
+                values[name].append(value)
     if not keep:
         return offset, None
     return offset, {
         p.name: _object_rows(values[p.name]) if p.is_list else np.array(values[p.name], p.dtype)
         for p in element.properties
     }
+
+
+def _fixed_length_dtype(element: _Element, endian: str, lengths: dict[str, int]) -> np.dtype:
+    """Row dtype when every list of `element` has the given length."""
+    fields = []
+    for p in element.properties:
+        if p.is_list:
+            fields.append((f"{p.name} count", p.count_dtype.newbyteorder(endian)))
+            fields.append((p.name, p.dtype.newbyteorder(endian), (lengths[p.name],)))
+        else:
+            fields.append((p.name, p.dtype.newbyteorder(endian)))
+    return np.dtype(fields)
+
+
+def _read_row(path, buffer, offset, element, endian) -> tuple[int, dict]:
+    """Decode one row: scalars as Python numbers, lists as arrays; return the next offset."""
+    row = {}
+    for p in element.properties:
+        if p.is_list:
+            _need(path, buffer, offset + p.count_dtype.itemsize, element)
+            (count,) = struct.unpack_from(endian + p.count_dtype.char, buffer, offset)
+            if count < 0:
+                raise PlyError(path, f"negative list length {count} in element {element.name!r}")
+            offset += p.count_dtype.itemsize
+            end = offset + count * p.dtype.itemsize
+            _need(path, buffer, end, element)
+            items = np.frombuffer(buffer, p.dtype.newbyteorder(endian), count, offset)
+            row[p.name] = items.astype(p.dtype)
+        else:
+            end = offset + p.dtype.itemsize
+            _need(path, buffer, end, element)
+            (row[p.name],) = struct.unpack_from(endian + p.dtype.char, buffer, offset)
+        offset = end
+    return offset, row
 
 
 def _need(path: str, buffer: bytes, end: int, element: _Element) -> None:
@@ -541,9 +524,9 @@ def _parse_ascii_list_rows(path: str, lines: list[str], element: _Element):
                 path, f"bad ascii data in row {number} of element {element.name!r}: {error}"
             ) from None
         if position != len(words):
-            raise PlyError(
-                path, f"row {number} of element {element.name!r} has {len(words) - position} extra values"
-            )
+            extra = len(words) - position
+            where = f"row {number} of element {element.name!r}"
+            raise PlyError(path, f"{where} has {extra} extra values")
     return {
         p.name: _object_rows(values[p.name]) if p.is_list else np.array(values[p.name], p.dtype)
         for p in element.properties
@@ -554,7 +537,8 @@ def _parse_ascii_list_rows(path: str, lines: list[str], element: _Element):
 
 
 def _check_name(what: str, name: str) -> None:
-    if not isinstance(name, str) or not name or any(c.isspace() for c in name) or not name.isascii():
+    plain = isinstance(name, str) and name.isascii() and name and not any(map(str.isspace, name))
+    if not plain:
         raise ValueError(f"a PLY {what} name must be non-empty ASCII without spaces: {name!r}")
 
 

@@ -38,7 +38,9 @@ KITTI_SCALE = 256.0
 _SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _COLOUR_GREY, _COLOUR_GREY_ALPHA = 0, 4
 # Adam7 passes: first column, first row, column step, row step.
-_ADAM7 = ((0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4), (1, 0, 2, 2), (0, 1, 1, 2))
+_ADAM7 = (
+    (0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4), (1, 0, 2, 2), (0, 1, 1, 2)
+)
 _FILTER_UP = 2
 _MAX_UINT16 = 65535
 
@@ -98,10 +100,11 @@ def read_png16(path: str | os.PathLike, scale: float | None = None) -> tuple[np.
     data = _read_bytes(path)
     info = _parse_chunks(path, data)
     if (info.bit_depth, info.colour_type) != (16, _COLOUR_GREY_ALPHA):
+        hint = " (a KITTI map? use read_kitti_png)" if info.colour_type == _COLOUR_GREY else ""
         raise PngError(
             path,
             f"expected a 16-bit grey + alpha PNG, found bit depth {info.bit_depth}, colour type "
-            f"{info.colour_type}" + (" (a KITTI map? use read_kitti_png)" if info.colour_type == 0 else ""),
+            f"{info.colour_type}{hint}",
         )
     if SCALE_KEY in info.text:
         try:
@@ -207,7 +210,10 @@ def _encode_png(pixels: np.ndarray, text: dict[str, str], interlace: bool) -> by
     scanlines = b"".join(_filter_up(p) for p in passes if p.size)
     header = struct.pack(">IIBBBBB", width, height, 16, colour, 0, 0, int(interlace))
     chunks = [_chunk(b"IHDR", header)]
-    chunks += [_chunk(b"tEXt", k.encode("latin-1") + b"\0" + v.encode("latin-1")) for k, v in text.items()]
+    chunks += [
+        _chunk(b"tEXt", key.encode("latin-1") + b"\0" + value.encode("latin-1"))
+        for key, value in text.items()
+    ]
     chunks += [_chunk(b"IDAT", zlib.compress(scanlines, 6)), _chunk(b"IEND", b"")]
     return _SIGNATURE + b"".join(chunks)
 

@@ -53,7 +53,8 @@ def load_yaml(path: str | os.PathLike) -> dict:
     if data is None:
         return {}
     if not isinstance(data, dict):
-        raise InputError(path, f"expected a mapping of keys at the top level, found {_describe(data)}")
+        found = _describe(data)
+        raise InputError(path, f"expected a mapping of keys at the top level, found {found}")
     return data
 
 
@@ -71,7 +72,11 @@ def save_yaml(path: str | os.PathLike, data: Mapping) -> None:
     if not isinstance(data, Mapping):
         raise TypeError(f"save_yaml writes a mapping, got {type(data).__name__}")
     text = yaml.dump(
-        _plain(data), Dumper=_Dumper, default_flow_style=False, sort_keys=False, allow_unicode=True
+        _plain(data),
+        Dumper=_Dumper,
+        default_flow_style=False,
+        sort_keys=False,
+        allow_unicode=False,  # escaped non-ASCII: unescaped, PyYAML mis-writes some (NEL)
     )
     write_text_atomic(path, text)
 
@@ -107,7 +112,8 @@ def require(mapping, key: str, kind, path: str | os.PathLike, *, where: str = ""
     """
     dotted = f"{where}.{key}" if where else str(key)
     if not isinstance(mapping, Mapping):
-        raise InputError(path, f"{where or 'top level'}: expected a mapping, got {_describe(mapping)}")
+        got = _describe(mapping)
+        raise InputError(path, f"{where or 'top level'}: expected a mapping, got {got}")
     if key not in mapping:
         present = ", ".join(map(str, mapping)) or "none"
         raise InputError(path, f"{dotted}: missing key (keys here: {present})")
@@ -137,7 +143,8 @@ class _Dumper(yaml.SafeDumper):
     def represent_list(self, data):
         flow = all(isinstance(item, (int, float, str, bool)) or item is None for item in data)
         flow = flow and all(not isinstance(item, str) or "\n" not in item for item in data)
-        return self.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow and bool(data))
+        flow = flow and bool(data)
+        return self.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
 
 
 _Dumper.add_representer(list, _Dumper.represent_list)
