@@ -200,32 +200,29 @@ class ErrorStats:
 
         Parameters
         ----------
-        errors, predicted : ndarray, shape (H, W)
-            From :func:`pixel_errors`.
-        gt : ndarray, shape (H, W)
+        errors, predicted : ndarray, shape (H, W) or (N,)
+            From :func:`pixel_errors` (any shape, as long as all arrays agree).
+        gt : ndarray, same shape
             Ground truth, pixels (needed by D1's relative test).
-        mask : ndarray of bool, shape (H, W), optional
+        mask : ndarray of bool, same shape, optional
             Region to score; all pixels when omitted.
         """
-        region = np.isfinite(gt)
-        if mask is not None:
-            region &= mask
-        e = errors[region]
-        scored = ~np.isnan(e)
-        e = e[scored]
+        return cls._from_scored(*_select(errors, gt, predicted, mask))
+
+    @classmethod
+    def _from_scored(cls, e: np.ndarray, d_gt: np.ndarray, n_gt: int, n_predicted: int) -> ErrorStats:
         finite = np.isfinite(e)
         e_finite = e[finite]
-        d_gt = np.abs(gt[region][scored])
-        bins = np.minimum(np.floor(np.where(finite, e, HISTOGRAM_MAX) / HISTOGRAM_BIN), _N_BINS)
+        bins = np.minimum(np.floor(np.where(finite, e, HISTOGRAM_MAX) * (1 / HISTOGRAM_BIN)), _N_BINS)
         return cls(
-            n_gt=int(region.sum()),
-            n_predicted=int(predicted[region].sum()),
+            n_gt=n_gt,
+            n_predicted=n_predicted,
             n_scored=int(e.size),
             n_finite=int(e_finite.size),
             sum_abs=float(e_finite.sum()),
-            sum_sq=float(np.square(e_finite).sum()),
+            sum_sq=float(np.dot(e_finite, e_finite)),
             n_bad=np.array([np.count_nonzero(e > t) for t in BAD_THRESHOLDS], np.int64),
-            n_d1=int(np.count_nonzero((e > D1_ABSOLUTE_PX) & (e > D1_RELATIVE * d_gt))),
+            n_d1=int(np.count_nonzero((e > D1_ABSOLUTE_PX) & (e > D1_RELATIVE * np.abs(d_gt)))),
             histogram=np.bincount(bins.astype(np.int64), minlength=_N_BINS + 1),
         )
 
@@ -270,13 +267,16 @@ def exact_quantiles(errors: np.ndarray) -> dict[str, float]:
     """Quantiles A50..A99 of a 1-D array of errors (inverted CDF; may be inf)."""
     if errors.size == 0:
         return {f"a{q}": math.nan for q in QUANTILES}
-    ordered = np.sort(errors)
-    return {f"a{q}": float(ordered[max(1, math.ceil(q / 100 * errors.size)) - 1]) for q in QUANTILES}
+    ranks = [max(1, math.ceil(q / 100 * errors.size)) - 1 for q in QUANTILES]
+    ordered = np.partition(errors, ranks)
+    return {f"a{q}": float(ordered[rank]) for q, rank in zip(QUANTILES, ranks)}
 
 
 def region_scores(errors: np.ndarray, gt: np.ndarray, predicted: np.ndarray,
                   mask: np.ndarray | None = None) -> tuple[ErrorStats, dict[str, float]]:
     """Statistics for pooling and the exact metrics of one image region.
+
+    Arguments as :meth:`ErrorStats.from_errors`.
 
     Returns
     -------
@@ -284,12 +284,21 @@ def region_scores(errors: np.ndarray, gt: np.ndarray, predicted: np.ndarray,
     metrics : dict
         :meth:`ErrorStats.metrics` with exact quantiles.
     """
-    stats = ErrorStats.from_errors(errors, gt, predicted, mask)
-    region = np.isfinite(gt) if mask is None else np.isfinite(gt) & mask
-    e = errors[region]
+    e, d_gt, n_gt, n_predicted = _select(errors, gt, predicted, mask)
+    stats = ErrorStats._from_scored(e, d_gt, n_gt, n_predicted)
     metrics = stats.metrics()
-    metrics.update(exact_quantiles(e[~np.isnan(e)]))
+    metrics.update(exact_quantiles(e))
     return stats, metrics
+
+
+def _select(errors, gt, predicted, mask):
+    """Scored errors and their ground truth in a region, with the region's counts."""
+    region = np.isfinite(gt)
+    if mask is not None:
+        region &= mask
+    e = errors[region]
+    scored = ~np.isnan(e)
+    return e[scored], gt[region][scored], int(np.count_nonzero(region)), int(np.count_nonzero(predicted[region]))
 
 
 def score_disparity(gt: np.ndarray, pred: np.ndarray, missing: str = "bad",

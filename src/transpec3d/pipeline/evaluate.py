@@ -123,6 +123,9 @@ def evaluate_dataset(root: str | os.PathLike, *, method: str | None = None,
                 pred, parameters = _read_prediction_for(source, truth, resolution, png_scale), None
             seconds = time.perf_counter() - t0
             errors, predicted = metrics.pixel_errors(truth["gt"], pred, missing)
+            # Score on the valid pixels only, compacted once: regions are masks over them.
+            valid = truth["valid"]
+            valid_errors, valid_predicted = errors[valid], predicted[valid]
             record = {"scene": entry.id, "lighting": lighting, "split": entry.split,
                       "category": entry.category, "seconds": seconds, "regions": {}}
             if parameters is not None:
@@ -130,7 +133,7 @@ def evaluate_dataset(root: str | os.PathLike, *, method: str | None = None,
             if source is not None:
                 record["prediction"] = str(source)
             for region, mask in truth["regions"].items():
-                stats, scores = metrics.region_scores(errors, truth["gt"], predicted, mask)
+                stats, scores = metrics.region_scores(valid_errors, truth["valid_gt"], valid_predicted, mask)
                 if stats.n_gt == 0:
                     continue
                 record["regions"][region] = scores
@@ -301,9 +304,6 @@ def _load_truth(root: Path, entry: layout.SceneEntry, factor: int) -> dict:
     width, height = entry.image_size
     if gt.shape != (height, width):
         raise InputError(gt_path, f"ground truth is {_size(gt)} but the manifest says {width}x{height}")
-    mask_path = folder / "mask0.png"
-    if mask_path.is_file():
-        gt[_read_label(mask_path, gt.shape, read_image) != 255] = np.nan
     full_shape = gt.shape
     gt = metrics.downsample_disparity(gt, factor)
     regions: dict[str, np.ndarray | None] = {"all": None}
@@ -316,7 +316,9 @@ def _load_truth(root: Path, entry: layout.SceneEntry, factor: int) -> dict:
             regions[layout.MATERIAL_CODES[code]] = materials == code
     calib_path = folder / "calib.txt"
     calib = layout.read_calib_txt(calib_path) if calib_path.is_file() else None
-    return {"gt": gt, "regions": regions, "calib": calib, "full_shape": full_shape, "factor": factor,
+    valid = np.isfinite(gt)
+    regions = {name: None if mask is None else mask[valid] for name, mask in regions.items()}
+    return {"gt": gt, "valid": valid, "valid_gt": gt[valid], "regions": regions, "calib": calib, "full_shape": full_shape, "factor": factor,
             "folder": folder}
 
 
