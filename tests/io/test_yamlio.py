@@ -153,6 +153,7 @@ def test_require_returns_checked_values():
     assert isinstance(require(s, "count", float, "rig.yaml"), float)
     assert require(s, "count", int, "rig.yaml") == 3
     assert require(s, "name", (str, int), "rig.yaml") == "left"
+    assert isinstance(require(s, "count", (int, float), "rig.yaml"), int)
     assert require(RIG, "sensor2", dict, "rig.yaml") is s
 
 

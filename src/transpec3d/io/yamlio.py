@@ -91,8 +91,8 @@ def require(mapping, key: str, kind, path: str | os.PathLike, *, where: str = ""
     key : str
         Key to fetch.
     kind : type, tuple of types, or tuple of int
-        A type (``float`` also accepts integers, ``int`` rejects booleans) or a tuple of
-        types; or an array shape such as ``(3, 3)`` or ``(3,)``, meaning numbers in nested
+        A type (``float`` also accepts integers, returned as float; ``int`` rejects
+        booleans) or a tuple of types; or an array shape such as ``(3, 3)`` or ``(3,)``, meaning numbers in nested
         lists of that shape (``-1`` for any length).
     path : str or os.PathLike
         The file `mapping` came from, for the message.
@@ -121,10 +121,10 @@ def require(mapping, key: str, kind, path: str | os.PathLike, *, where: str = ""
     if isinstance(kind, tuple) and kind and all(isinstance(k, int) for k in kind):
         return _require_array(value, kind, path, dotted)
     kinds = kind if isinstance(kind, tuple) else (kind,)
-    if float in kinds and _is_number(value):
-        return float(value)
     if any(_is_instance(value, k) for k in kinds):
         return value
+    if float in kinds and _is_number(value):
+        return float(value)
     expected = " or ".join(_KIND_NAMES.get(k, k.__name__) for k in kinds)
     raise InputError(path, f"{dotted}: expected {expected}, got {_describe(value)}")
 
