@@ -1,0 +1,381 @@
+"""Numba kernels of sensor2's ray tracer: camera paths through the packed scene, shaded for
+every lighting at once.
+
+A camera ray follows one main path of at most :data:`MAX_BOUNCES` surface interactions:
+
+- diffuse surfaces end it; they are shaded per emitter (Lambert, with shadow rays that pass
+  through transparent, thin-film and translucent blockers with their transmittance) plus an
+  ambient term, with the albedo modulated by the solid texture;
+- mirrors (``specular``) and metals reflect it, with a Blinn-Phong highlight of each
+  emitter; metal adds a dark diffuse term;
+- transparent surfaces split it by the exact Fresnel reflectance: the path goes on along the
+  stronger branch (usually the refracted one; the reflected one under total internal
+  reflection or at grazing incidence) and the weaker branch is added one bounce deep;
+- thin films transmit straight on, with a faint Fresnel reflection as the weaker branch;
+- translucent (milky) surfaces scatter part of the transmitted light back diffusely with
+  little texture and pass the rest on attenuated.
+
+Because the geometry of the paths does not depend on the lighting, each path is traced once
+and every diffuse or glossy vertex is shaded for all L emitters, into ``radiance (L, N)``.
+Radiance is in units where a white Lambertian surface facing an emitter at its reference
+distance has 1 (the caller sets the emitter powers).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from transpec3d.sim._trace_kernel import first_hit
+from transpec3d.sim.lighting import (blinn_phong, fresnel_dielectric, lambert, reflect,
+                                     refract)
+from transpec3d.sim.texture import solid_texture
+
+DIFFUSE, TRANSPARENT, TRANSLUCENT, SPECULAR, METAL, THIN_FILM = 1, 2, 3, 4, 5, 6
+MAX_BOUNCES = 6
+MAX_SHADOW_HITS = 6
+EPS_MM = 1e-4                   # offset of secondary rays (float64 hit points are exact)
+MIN_THROUGHPUT = 0.01
+ENVIRONMENT_RADIANCE = 0.03     # a dark lab beyond the scene
+TEXTURE_CONTRAST = 0.7          # albedo varies by ±70 % with the texture
+METAL_DIFFUSE = 0.06            # diffuse albedo of metal (most light goes specular)
+TRANSLUCENT_SCATTER = 0.45      # of the light entering a milky surface, scattered back
+TRANSLUCENT_PASS = 0.35         # … and passed on
+TRANSLUCENT_TEXTURE = 0.1       # the scattering is nearly textureless
+HIGHLIGHT_CUTOFF = 1e-4         # skip the shadow ray of a negligible highlight
+
+# Path end kinds reported by trace_main_paths (for the active-stereo model).
+END_MISS, END_DIFFUSE, END_TRANSLUCENT, END_ABORTED = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def shininess_from_roughness(roughness):
+    """Blinn-Phong exponent of a lobe of the given roughness (Beckmann-style 2/r² - 2)."""
+    r = max(roughness, 0.02)
+    return max(1.0, 2.0 / (r * r) - 2.0)
+
+
+@njit(cache=True)
+def _interface(dx, dy, dz, nx, ny, nz, ior):
+    """Both branches at a dielectric interface with normal `n` out of the material.
+
+    Returns the normal facing the ray, the reflected direction and its Fresnel weight, the
+    refracted direction and its weight, and whether the ray enters the material.
+    """
+    entering = dx * nx + dy * ny + dz * nz < 0.0
+    if entering:
+        fx, fy, fz, n1, n2 = nx, ny, nz, 1.0, ior
+    else:
+        fx, fy, fz, n1, n2 = -nx, -ny, -nz, ior, 1.0
+    cos_i = -(dx * fx + dy * fy + dz * fz)
+    rx, ry, rz = reflect(dx, dy, dz, fx, fy, fz)
+    ok, tx, ty, tz = refract(dx, dy, dz, fx, fy, fz, n1, n2)
+    r_weight = fresnel_dielectric(cos_i, n1, n2) if ok else 1.0
+    return fx, fy, fz, rx, ry, rz, r_weight, tx, ty, tz, 1.0 - r_weight, entering
+
+
+@njit(cache=True)
+def _transmittance_towards(px, py, pz, lx, ly, lz, distance, kind, to_local, params,
+                           prim_material, code, ior):
+    """Fraction of an emitter's light reaching point p along unit direction l (towards the
+    emitter at `distance`); transparent blockers pass their Fresnel transmittance (their
+    refraction, i.e. caustics, is ignored), opaque ones block."""
+    visibility = 1.0
+    ox, oy, oz = px, py, pz
+    remaining = distance
+    for _ in range(MAX_SHADOW_HITS):
+        t, nx, ny, nz, prim = first_hit(ox, oy, oz, lx, ly, lz, EPS_MM, kind, to_local, params)
+        if prim < 0 or t >= remaining:
+            return visibility
+        material = prim_material[prim]
+        c = code[material]
+        if c == TRANSPARENT or c == THIN_FILM:
+            # The shadow ray is not bent, so take every crossing at its outside angle
+            # (entering and leaving transmit alike by reciprocity).
+            visibility *= 1.0 - fresnel_dielectric(abs(lx * nx + ly * ny + lz * nz), 1.0,
+                                                   ior[material])
+        elif c == TRANSLUCENT:
+            visibility *= TRANSLUCENT_PASS
+        else:
+            return 0.0
+        if visibility < MIN_THROUGHPUT:
+            return 0.0
+        ox += t * lx
+        oy += t * ly
+        oz += t * lz
+        remaining -= t
+    return visibility
+
+
+@njit(cache=True)
+def _shade_diffuse(out, pixel, weight, px, py, pz, nx, ny, nz, emitters, power, ambient,
+                   kind, to_local, params, prim_material, code, ior):
+    """Add a Lambertian vertex of reflectance `weight` (normal facing the viewer) for every
+    lighting: ambient plus the emitter's irradiance where it is visible."""
+    for light in range(emitters.shape[0]):
+        lx = emitters[light, 0] - px
+        ly = emitters[light, 1] - py
+        lz = emitters[light, 2] - pz
+        distance = math.sqrt(lx * lx + ly * ly + lz * lz)
+        lx /= distance
+        ly /= distance
+        lz /= distance
+        value = ambient
+        cos = lambert(nx, ny, nz, lx, ly, lz)
+        if cos > 0.0:
+            value += power[light] / (distance * distance) * cos * _transmittance_towards(
+                px, py, pz, lx, ly, lz, distance, kind, to_local, params, prim_material,
+                code, ior)
+        out[light, pixel] += weight * value
+
+
+@njit(cache=True)
+def _shade_highlight(out, pixel, weight, shininess, px, py, pz, nx, ny, nz, vx, vy, vz,
+                     emitters, power, kind, to_local, params, prim_material, code, ior):
+    """Add the Blinn-Phong highlight of each emitter on a glossy vertex (normal facing the
+    viewer `v`), scaled by the surface's reflectance `weight`."""
+    for light in range(emitters.shape[0]):
+        lx = emitters[light, 0] - px
+        ly = emitters[light, 1] - py
+        lz = emitters[light, 2] - pz
+        distance = math.sqrt(lx * lx + ly * ly + lz * lz)
+        lx /= distance
+        ly /= distance
+        lz /= distance
+        value = weight * power[light] / (distance * distance) * blinn_phong(
+            nx, ny, nz, vx, vy, vz, lx, ly, lz, shininess)
+        if value > HIGHLIGHT_CUTOFF:
+            out[light, pixel] += value * _transmittance_towards(
+                px, py, pz, lx, ly, lz, distance, kind, to_local, params, prim_material,
+                code, ior)
+
+
+@njit(cache=True)
+def _textured_albedo(prim, material, px, py, pz, footprint, contrast, to_object, albedo, seed,
+                     scale):
+    """Albedo of a diffuse surface at world point p, modulated by the solid texture in the
+    object's frame (band-limited at the pixel `footprint`, mm)."""
+    m = to_object[prim]
+    x = m[0, 0] * px + m[0, 1] * py + m[0, 2] * pz + m[0, 3]
+    y = m[1, 0] * px + m[1, 1] * py + m[1, 2] * pz + m[1, 3]
+    z = m[2, 0] * px + m[2, 1] * py + m[2, 2] * pz + m[2, 3]
+    texture = solid_texture(x, y, z, seed[material], scale[material], footprint)
+    return albedo[material] * (1.0 - contrast + 2.0 * contrast * texture)
+
+
+@njit(cache=True)
+def _side_branch(out, pixel, weight, ox, oy, oz, dx, dy, dz, length, pixel_angle, emitters,
+                 power, ambient, kind, to_local, params, prim_material, to_object, code, ior,
+                 albedo, seed, scale):
+    """The weaker branch at an interface, one bounce deep: a diffuse surface it meets is
+    shaded, anything else contributes the environment."""
+    t, nx, ny, nz, prim = first_hit(ox, oy, oz, dx, dy, dz, EPS_MM, kind, to_local, params)
+    if prim >= 0 and code[prim_material[prim]] == DIFFUSE:
+        px = ox + t * dx
+        py = oy + t * dy
+        pz = oz + t * dz
+        if dx * nx + dy * ny + dz * nz > 0.0:
+            nx, ny, nz = -nx, -ny, -nz
+        material = prim_material[prim]
+        reflectance = _textured_albedo(prim, material, px, py, pz, (length + t) * pixel_angle,
+                                       TEXTURE_CONTRAST, to_object, albedo, seed, scale)
+        _shade_diffuse(out, pixel, weight * reflectance, px, py, pz, nx, ny, nz, emitters,
+                       power, ambient, kind, to_local, params, prim_material, code, ior)
+    else:
+        for light in range(emitters.shape[0]):
+            out[light, pixel] += weight * ENVIRONMENT_RADIANCE
+
+
+@njit(cache=True)
+def _trace_pixel(out, pixel, ox, oy, oz, dx, dy, dz, pixel_angle, emitters, power, ambient,
+                 kind, to_local, params, prim_material, to_object, code, ior, albedo, seed,
+                 scale, roughness, absorption):
+    throughput = 1.0
+    length = 0.0
+    for _ in range(MAX_BOUNCES):
+        t, nx, ny, nz, prim = first_hit(ox, oy, oz, dx, dy, dz, EPS_MM, kind, to_local,
+                                        params)
+        if prim < 0:
+            break
+        material = prim_material[prim]
+        c = code[material]
+        ox += t * dx
+        oy += t * dy
+        oz += t * dz
+        length += t
+        footprint = length * pixel_angle
+        if c == DIFFUSE or c == METAL:
+            fx, fy, fz = (nx, ny, nz) if dx * nx + dy * ny + dz * nz < 0.0 else (-nx, -ny, -nz)
+            contrast = TEXTURE_CONTRAST if c == DIFFUSE else TRANSLUCENT_TEXTURE
+            reflectance = _textured_albedo(prim, material, ox, oy, oz, footprint, contrast,
+                                           to_object, albedo, seed, scale)
+            if c == METAL:
+                reflectance *= METAL_DIFFUSE
+            _shade_diffuse(out, pixel, throughput * reflectance, ox, oy, oz, fx, fy, fz,
+                           emitters, power, ambient, kind, to_local, params, prim_material,
+                           code, ior)
+            if c == DIFFUSE:
+                return
+        if c == SPECULAR or c == METAL:
+            fx, fy, fz = (nx, ny, nz) if dx * nx + dy * ny + dz * nz < 0.0 else (-nx, -ny, -nz)
+            _shade_highlight(out, pixel, throughput * albedo[material],
+                             shininess_from_roughness(roughness[material]), ox, oy, oz,
+                             fx, fy, fz, -dx, -dy, -dz, emitters, power, kind, to_local,
+                             params, prim_material, code, ior)
+            dx, dy, dz = reflect(dx, dy, dz, fx, fy, fz)
+            throughput *= albedo[material]
+        else:
+            (fx, fy, fz, rx, ry, rz, r_weight, tx, ty, tz, t_weight,
+             entering) = _interface(dx, dy, dz, nx, ny, nz, ior[material])
+            if not entering:
+                throughput *= math.exp(-absorption[material] * t)
+            if c == THIN_FILM:
+                # a film has two close surfaces and no net bending
+                tx, ty, tz = dx, dy, dz
+            if entering:
+                _shade_highlight(out, pixel, throughput * r_weight,
+                                 shininess_from_roughness(roughness[material]), ox, oy, oz,
+                                 fx, fy, fz, -dx, -dy, -dz, emitters, power, kind, to_local,
+                                 params, prim_material, code, ior)
+            if c == TRANSLUCENT and entering:
+                scattered = throughput * t_weight * TRANSLUCENT_SCATTER
+                reflectance = _textured_albedo(prim, material, ox, oy, oz, footprint,
+                                               TRANSLUCENT_TEXTURE, to_object, albedo, seed,
+                                               scale)
+                _shade_diffuse(out, pixel, scattered * reflectance, ox, oy, oz, fx, fy, fz,
+                               emitters, power, ambient, kind, to_local, params,
+                               prim_material, code, ior)
+                t_weight *= TRANSLUCENT_PASS
+            if t_weight >= r_weight:
+                side_x, side_y, side_z, side_weight = rx, ry, rz, r_weight
+                dx, dy, dz, main_weight = tx, ty, tz, t_weight
+            else:
+                side_x, side_y, side_z, side_weight = tx, ty, tz, t_weight
+                dx, dy, dz, main_weight = rx, ry, rz, r_weight
+            if side_weight * throughput > MIN_THROUGHPUT:
+                _side_branch(out, pixel, throughput * side_weight, ox, oy, oz, side_x,
+                             side_y, side_z, length, pixel_angle, emitters, power, ambient,
+                             kind, to_local, params, prim_material, to_object, code, ior,
+                             albedo, seed, scale)
+            throughput *= main_weight
+        if throughput < MIN_THROUGHPUT:
+            return
+    for light in range(emitters.shape[0]):
+        out[light, pixel] += throughput * ENVIRONMENT_RADIANCE
+
+
+@njit(cache=True, parallel=True)
+def render_radiance(origin, rotation, camera_directions, pixel_angle, emitters, power,
+                    ambient, kind, to_local, params, prim_material, to_object, code, ior,
+                    albedo, seed, scale, roughness, absorption, out):
+    """Trace one camera ray per pixel and shade it for every lighting.
+
+    Parameters
+    ----------
+    origin : float64 (3,)
+        Camera centre in wcs (mm).
+    rotation : float64 (3, 3)
+        Camera-to-wcs rotation.
+    camera_directions : float64 (N, 3)
+        Unit ray directions per pixel in the camera frame.
+    pixel_angle : float
+        Angular size of a pixel (rad), for the texture's footprint.
+    emitters : float64 (L, 3)
+        Emitter positions in wcs (mm).
+    power : float64 (L,)
+        Emitter powers: irradiance at distance r is ``power / r²``.
+    ambient : float
+        Ambient irradiance on every diffuse surface.
+    kind, to_local, params, prim_material, to_object
+        Packed primitives (see :class:`transpec3d.sim.trace.PackedScene`).
+    code, ior, albedo, seed, scale, roughness, absorption
+        Packed material table.
+    out : float32 (L, N)
+        Radiance per lighting and pixel, zeroed by the caller; filled in place.
+    """
+    for pixel in prange(camera_directions.shape[0]):
+        cx = camera_directions[pixel, 0]
+        cy = camera_directions[pixel, 1]
+        cz = camera_directions[pixel, 2]
+        dx = rotation[0, 0] * cx + rotation[0, 1] * cy + rotation[0, 2] * cz
+        dy = rotation[1, 0] * cx + rotation[1, 1] * cy + rotation[1, 2] * cz
+        dz = rotation[2, 0] * cx + rotation[2, 1] * cy + rotation[2, 2] * cz
+        _trace_pixel(out, pixel, origin[0], origin[1], origin[2], dx, dy, dz, pixel_angle,
+                     emitters, power, ambient, kind, to_local, params, prim_material,
+                     to_object, code, ior, albedo, seed, scale, roughness, absorption)
+
+
+@njit(cache=True, parallel=True)
+def trace_main_paths(origin, directions, kind, to_local, params, prim_material, code, ior,
+                     end_points, unfolded_length, end_kind, n_refracted, n_mirrored):
+    """Follow each ray's main (stronger) branch to the first diffuse or translucent surface.
+
+    The light-path model of the active-stereo sensor: a projected pattern is only seen on
+    scattering surfaces, possibly via refraction or mirror reflection.
+
+    Parameters
+    ----------
+    origin : float64 (3,)
+        Common ray origin in wcs (mm).
+    directions : float64 (N, 3)
+        Unit ray directions in wcs.
+    kind, to_local, params, prim_material, code, ior
+        Packed primitives and material table.
+    end_points : float64 (N, 3)
+        Out: where the path ends on a scattering surface (wcs, mm).
+    unfolded_length : float64 (N,)
+        Out: total path length (mm).
+    end_kind : int32 (N,)
+        Out: ``END_MISS``, ``END_DIFFUSE``, ``END_TRANSLUCENT`` or ``END_ABORTED``.
+    n_refracted, n_mirrored : int32 (N,)
+        Out: transmissions through transparent surfaces (including thin film) and
+        reflections (mirror, metal, total internal reflection) along the path.
+    """
+    for r in prange(directions.shape[0]):
+        ox, oy, oz = origin[0], origin[1], origin[2]
+        dx, dy, dz = directions[r, 0], directions[r, 1], directions[r, 2]
+        length = 0.0
+        refracted = 0
+        mirrored = 0
+        end = END_ABORTED
+        for _ in range(MAX_BOUNCES):
+            t, nx, ny, nz, prim = first_hit(ox, oy, oz, dx, dy, dz, EPS_MM, kind, to_local,
+                                            params)
+            if prim < 0:
+                end = END_MISS
+                break
+            ox += t * dx
+            oy += t * dy
+            oz += t * dz
+            length += t
+            c = code[prim_material[prim]]
+            if c == DIFFUSE:
+                end = END_DIFFUSE
+                break
+            if c == TRANSLUCENT:
+                end = END_TRANSLUCENT
+                break
+            if c == SPECULAR or c == METAL:
+                dx, dy, dz = reflect(dx, dy, dz, nx, ny, nz)
+                mirrored += 1
+                continue
+            (fx, fy, fz, rx, ry, rz, r_weight, tx, ty, tz, t_weight,
+             entering) = _interface(dx, dy, dz, nx, ny, nz, ior[prim_material[prim]])
+            if c == THIN_FILM:
+                refracted += 1
+            elif t_weight >= r_weight:
+                dx, dy, dz = tx, ty, tz
+                refracted += 1
+            else:
+                dx, dy, dz = rx, ry, rz
+                mirrored += 1
+        end_points[r, 0] = ox
+        end_points[r, 1] = oy
+        end_points[r, 2] = oz
+        unfolded_length[r] = length
+        end_kind[r] = end
+        n_refracted[r] = refracted
+        n_mirrored[r] = mirrored
+

@@ -1,0 +1,165 @@
+"""Sensor2's raw NIR stereo images (and camera3's mono image) by ray tracing the scene.
+
+One ray per raw pixel centre leaves each camera through its lens model (the K, D of the
+true rig, undistorted once per camera with OpenCV and cached); the numba tracer of
+:mod:`._render_kernel` follows it through refraction, Fresnel reflection, mirrors and metal
+to textured diffuse surfaces and shades every lighting of the scene from the same paths.
+The sensor then turns radiance into 8-bit grey values: a fixed exposure, shot noise (Poisson,
+as Gaussian with variance proportional to the signal), read noise, and rounding with
+saturation at 255 — highlights clip as they do on a real camera.
+
+Radiance units: a white Lambertian surface facing the emitter at the table centre's
+distance receives irradiance 1; :data:`EXPOSURE_DN` grey values per unit radiance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from transpec3d.geometry.transform import invert_transform, make_transform
+from transpec3d.sim._render_kernel import render_radiance
+from transpec3d.sim.lighting import emitter_positions  # noqa: F401  (API of the renderer)
+from transpec3d.sim.trace import PackedScene, camera_rays
+
+EXPOSURE_DN = 255.0
+AMBIENT_IRRADIANCE = 0.15
+FULL_WELL_ELECTRONS = 10000.0
+READ_NOISE_DN = 1.0
+_DIRECTION_CACHE: dict[tuple, np.ndarray] = {}
+_DIRECTION_CACHE_SIZE = 4
+
+
+def render_stereo_raw(packed: PackedScene, rig_truth, emitter_positions_wcs, *,
+                      rng: np.random.Generator, size_scale: float = 1.0,
+                      noise_sigma: float = READ_NOISE_DN,
+                      full_well_electrons: float = FULL_WELL_ELECTRONS,
+                      ambient: float = AMBIENT_IRRADIANCE) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Raw, lens-distorted 8-bit images of sensor2, one stereo pair per lighting.
+
+    Parameters
+    ----------
+    packed : PackedScene
+        The scene at sensor2's table angle (wcs).
+    rig_truth : transpec3d.rig.model.Rig
+        The true rig (sensor2 calibration and ``T_wcs_to_s``).
+    emitter_positions_wcs : ndarray (L, 3)
+        Emitter position of each lighting (mm, wcs), see :func:`emitter_positions`.
+    rng : numpy.random.Generator
+        Source of the sensor noise.
+    size_scale : float
+        Render at this fraction of the rig's raw size (intrinsics scaled to match).
+    noise_sigma : float
+        Read noise (grey values, standard deviation).
+    full_well_electrons : float
+        Electrons at grey value 255; sets the shot noise.
+    ambient : float
+        Ambient irradiance on diffuse surfaces (relative to the emitters' 1).
+
+    Returns
+    -------
+    list of (left, right)
+        uint8 (H, W) images per lighting; geometry is traced once per camera and shaded
+        for all lightings.
+    """
+    calib = rig_truth.sensor2
+    T_s_to_wcs = invert_transform(rig_truth.T_wcs_to_s)
+    T_right_to_wcs = T_s_to_wcs @ invert_transform(make_transform(calib.R, calib.T))
+    emitters = np.ascontiguousarray(np.asarray(emitter_positions_wcs, dtype=float).reshape(-1, 3))
+    power = emitter_powers(emitters, rig_truth)
+    views = []
+    for K, D, T_cam_to_wcs in ((calib.K1, calib.D1, T_s_to_wcs),
+                               (calib.K2, calib.D2, T_right_to_wcs)):
+        K_scaled, size = scaled_camera(K, calib.raw_size, size_scale)
+        radiance = render_radiance_images(packed, K_scaled, D, size, T_cam_to_wcs, emitters,
+                                          power, ambient)
+        views.append([expose(image, rng, read_noise_dn=noise_sigma,
+                             full_well_electrons=full_well_electrons) for image in radiance])
+    return list(zip(views[0], views[1]))
+
+
+def render_camera3(packed: PackedScene, rig_truth, rng: np.random.Generator) -> np.ndarray:
+    """Camera3's raw mono image (uint8 (H, W)), lit by one emitter beside the camera.
+
+    The emitter stands a quarter of the scene distance above camera3 (its -y), as a lamp
+    mounted on the camera would.
+    """
+    camera = rig_truth.camera3
+    T_cam3_to_wcs = invert_transform(rig_truth.T_wcs_to_s) @ invert_transform(camera.T_s_to_cam3)
+    table_centre_cam3 = (invert_transform(T_cam3_to_wcs) @ np.append(rig_truth.axis.point, 1.0))[:3]
+    lamp_cam3 = np.array([0.0, -0.25 * np.linalg.norm(table_centre_cam3), 0.0])
+    emitters = (T_cam3_to_wcs[:3, :3] @ lamp_cam3 + T_cam3_to_wcs[:3, 3]).reshape(1, 3)
+    radiance = render_radiance_images(packed, camera.K, camera.D, camera.size, T_cam3_to_wcs,
+                                      emitters, emitter_powers(emitters, rig_truth),
+                                      AMBIENT_IRRADIANCE)
+    return expose(radiance[0], rng)
+
+
+def render_radiance_images(packed: PackedScene, K, D, size, T_cam_to_wcs, emitters, power,
+                           ambient: float) -> np.ndarray:
+    """Radiance (L, H, W) float32 of one raw camera for L emitters (see the module notes)."""
+    width, height = (int(v) for v in size)
+    directions = raw_camera_directions(K, D, size)
+    out = np.zeros((emitters.shape[0], width * height), dtype=np.float32)
+    render_radiance(np.ascontiguousarray(T_cam_to_wcs[:3, 3]),
+                    np.ascontiguousarray(T_cam_to_wcs[:3, :3]), directions,
+                    1.0 / float(np.asarray(K)[0, 0]), emitters,
+                    np.asarray(power, dtype=float), float(ambient), packed.kind,
+                    packed.to_local, packed.params, packed.material, packed.to_object,
+                    packed.material_code, packed.refractive_index, packed.albedo,
+                    packed.texture_seed, packed.texture_scale_mm, packed.roughness,
+                    packed.absorption_per_mm, out)
+    return out.reshape(-1, height, width)
+
+
+def emitter_powers(emitters: np.ndarray, rig_truth) -> np.ndarray:
+    """Emitter powers (L,) that give irradiance 1 at the table centre (the axis point)."""
+    return np.sum((emitters - rig_truth.axis.point) ** 2, axis=1)
+
+
+def expose(radiance: np.ndarray, rng: np.random.Generator, *,
+           read_noise_dn: float = READ_NOISE_DN,
+           full_well_electrons: float = FULL_WELL_ELECTRONS) -> np.ndarray:
+    """Turn radiance (H, W) into a noisy 8-bit image.
+
+    Grey value ``EXPOSURE_DN · radiance`` plus Gaussian noise of variance
+    ``signal · 255 / full_well + read_noise²`` (shot and read noise, in grey values),
+    rounded and clipped to [0, 255].
+    """
+    signal = EXPOSURE_DN * radiance.astype(float)
+    sigma = np.sqrt(np.clip(signal, 0.0, 255.0) * (255.0 / full_well_electrons)
+                    + read_noise_dn ** 2)
+    noisy = signal + sigma * rng.standard_normal(signal.shape)
+    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+
+
+def scaled_camera(K, size, scale: float) -> tuple[np.ndarray, tuple[int, int]]:
+    """Camera matrix and image size at `scale` × the resolution (pixel-centre convention:
+    ``x' + 0.5 = scale · (x + 0.5)``)."""
+    K = np.asarray(K, dtype=float)
+    if scale == 1.0:
+        return K, tuple(int(v) for v in size)
+    width, height = (max(2, int(round(v * scale))) for v in size)
+    sx, sy = width / size[0], height / size[1]
+    scaled = K.copy()
+    scaled[0, 0] *= sx
+    scaled[0, 1] *= sx
+    scaled[0, 2] = sx * (K[0, 2] + 0.5) - 0.5
+    scaled[1, 1] *= sy
+    scaled[1, 2] = sy * (K[1, 2] + 0.5) - 0.5
+    return scaled, (width, height)
+
+
+def raw_camera_directions(K, D, size) -> np.ndarray:
+    """Unit ray directions (W·H, 3) of a raw camera's pixel centres in the camera frame,
+    row by row, undistorted through (K, D) once and cached per (K, D, size)."""
+    K = np.ascontiguousarray(K, dtype=float)
+    D = np.zeros(5) if D is None else np.ascontiguousarray(D, dtype=float).ravel()
+    key = (K.tobytes(), D.tobytes(), tuple(int(v) for v in size))
+    directions = _DIRECTION_CACHE.get(key)
+    if directions is None:
+        _, directions = camera_rays(K, D, size, np.eye(4))
+        directions.setflags(write=False)
+        if len(_DIRECTION_CACHE) >= _DIRECTION_CACHE_SIZE:
+            _DIRECTION_CACHE.pop(next(iter(_DIRECTION_CACHE)))
+        _DIRECTION_CACHE[key] = directions
+    return directions

@@ -1,0 +1,139 @@
+"""Procedural solid texture for the simulator's diffuse surfaces.
+
+A diffuse surface gets its albedo pattern from band-limited gradient (Perlin-type) noise
+evaluated at the 3D surface point in the object's own frame, so the pattern sticks to the
+object when the table turns it and looks the same to both cameras of a stereo pair.
+
+The texture is a sum of octaves of noise with lattice cells of ``scale_mm``, ``scale_mm/2``,
+``scale_mm/4`` … mm. An octave contributes fully while its cell spans at least
+:data:`FULL_OCTAVE_PX` pixels at the hit's pixel footprint and fades out linearly to zero at
+:data:`MIN_OCTAVE_PX` pixels; finer octaves are left out. That keeps the finest detail just
+above the pixel pitch — texture for a matcher's window — while one sample per pixel does not
+alias (the mip-mapping idea, applied to an analytic texture).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+MAX_OCTAVES = 4
+FULL_OCTAVE_PX = 4.0
+MIN_OCTAVE_PX = 2.0
+CONTRAST_GAIN = 2.2
+_MASK32 = 0xFFFFFFFF
+
+
+@njit(cache=True, fastmath=True)
+def _hash(ix, iy, iz, seed):
+    """32-bit integer hash of a lattice corner and a seed (non-negative int)."""
+    h = (ix * 73856093 + iy * 19349663 + iz * 83492791 + seed * 2654435761) & _MASK32
+    h = (((h >> 16) ^ h) * 0x45D9F3B) & _MASK32
+    return (h >> 16) ^ h
+
+
+@njit(cache=True, fastmath=True)
+def _corner_gradient_dot(h, fx, fy, fz):
+    """Dot product of one of Perlin's 12 cube-edge gradients (chosen by `h`) with (fx, fy, fz)."""
+    g = h % 12
+    if g < 4:
+        u, v = fx, fy
+    elif g < 8:
+        u, v = fx, fz
+    else:
+        u, v = fy, fz
+    if g & 1:
+        u = -u
+    if g & 2:
+        v = -v
+    return u + v
+
+
+@njit(cache=True, fastmath=True)
+def _fade(t):
+    """Perlin's quintic fade 6t⁵ - 15t⁴ + 10t³ (C² continuous at the lattice)."""
+    return t * t * t * (t * (t * 6.0 - 15.0) + 10.0)
+
+
+@njit(cache=True, fastmath=True)
+def gradient_noise(x, y, z, seed):
+    """3D gradient noise with unit lattice cells.
+
+    Parameters
+    ----------
+    x, y, z : float
+        Position in lattice units.
+    seed : int
+        Non-negative seed; different seeds give independent patterns.
+
+    Returns
+    -------
+    float
+        Noise value, zero on the lattice points, roughly in [-1, 1] (std ≈ 0.25).
+    """
+    x0 = math.floor(x)
+    y0 = math.floor(y)
+    z0 = math.floor(z)
+    fx = x - x0
+    fy = y - y0
+    fz = z - z0
+    ix = int(x0)
+    iy = int(y0)
+    iz = int(z0)
+    u = _fade(fx)
+    v = _fade(fy)
+    w = _fade(fz)
+    total = 0.0
+    for dz in range(2):
+        wz = w if dz else 1.0 - w
+        for dy in range(2):
+            wy = v if dy else 1.0 - v
+            for dx in range(2):
+                wx = u if dx else 1.0 - u
+                h = _hash(ix + dx, iy + dy, iz + dz, seed)
+                total += wx * wy * wz * _corner_gradient_dot(h, fx - dx, fy - dy, fz - dz)
+    return total
+
+
+@njit(cache=True, fastmath=True)
+def solid_texture(x, y, z, seed, scale_mm, footprint_mm):
+    """Band-limited solid texture value at a surface point.
+
+    Parameters
+    ----------
+    x, y, z : float
+        Surface point in the object's own frame (mm).
+    seed : int
+        Texture seed of the material (non-negative).
+    scale_mm : float
+        Lattice cell of the coarsest octave (mm): the largest feature size.
+    footprint_mm : float
+        Size of one pixel at the surface point (mm): distance along the ray times the
+        camera's angular pixel size.
+
+    Returns
+    -------
+    float
+        Texture value in [0, 1], mean 0.5; exactly 0.5 when even the coarsest octave
+        would alias (the surface is too far away to show any texture).
+    """
+    total = 0.0
+    weight_sq = 0.0
+    cell = scale_mm
+    for octave in range(MAX_OCTAVES):
+        cell_px = cell / footprint_mm
+        weight = min(1.0, (cell_px - MIN_OCTAVE_PX) / (FULL_OCTAVE_PX - MIN_OCTAVE_PX))
+        if weight <= 0.0:
+            break
+        # Each octave has its own seed so octaves are independent, and a shifted lattice
+        # so their zeros do not coincide.
+        offset = 0.37 * octave
+        total += weight * gradient_noise(x / cell + offset, y / cell + offset,
+                                         z / cell + offset, seed * MAX_OCTAVES + octave)
+        weight_sq += weight * weight
+        cell *= 0.5
+    if weight_sq == 0.0:
+        return 0.5
+    value = 0.5 + 0.5 * CONTRAST_GAIN * total / math.sqrt(weight_sq)
+    return min(1.0, max(0.0, value))
