@@ -234,3 +234,14 @@ def interior(mask: np.ndarray, band: int = 2) -> np.ndarray:
         for dx in range(-band, band + 1):
             inner &= np.roll(np.roll(mask, dy, axis=0), dx, axis=1)
     return inner
+
+
+def truth_plane_disparity(rig: Rig):
+    """Analytic disparity of the lab-fixed background plane in the rectified left view."""
+    calib = rig.sensor2
+    T_wcs_to_srect = make_transform(calib.R1, np.zeros(3)) @ rig.T_wcs_to_s
+    normal = T_wcs_to_srect[:3, :3] @ PLANE_WCS[:3]
+    offset = PLANE_WCS[3] - normal @ T_wcs_to_srect[:3, 3]
+    rays = pixel_rays(calib.P1[:, :3], calib.rect_size)
+    depth = (-offset / (rays @ normal)).reshape(calib.rect_size[1], calib.rect_size[0])
+    return calib.focal * calib.baseline / depth - calib.doffs
