@@ -2,3 +2,5 @@
 
 # One line per command module; each module decorates its command with ``@cli.command``.
 from transpec3d.cli import evaluate  # noqa: F401
+from transpec3d.cli import annotate  # noqa: F401
+from transpec3d.cli import split  # noqa: F401

@@ -1,0 +1,38 @@
+"""``transpec3d split``: balanced train/val/test split with every object in one split."""
+
+from __future__ import annotations
+
+import click
+
+from transpec3d.cli import cli
+
+
+@cli.command("split")
+@click.argument("dataset", type=click.Path(file_okay=False))
+@click.option("--ratios", nargs=3, type=float, default=(0.7, 0.2, 0.1), show_default=True,
+              help="Shares of train, val and test.")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Seed of the order among equally large object groups.")
+def split_command(dataset, ratios, seed):
+    """Split DATASET: writes splits/{train,val,test}.txt and the manifest's split fields."""
+    from rich import box
+    from rich.console import Console
+    from rich.table import Table
+
+    from transpec3d.dataset.split import SPLIT_NAMES
+    from transpec3d.pipeline.split import split_dataset
+
+    result = split_dataset(dataset, ratios=ratios, seed=seed)
+    table = Table(title=f"achieved split (target {' / '.join(f'{100 * r:.1f}' for r in result.ratios)} %)",
+                  box=box.SIMPLE_HEAD)
+    table.add_column("category")
+    table.add_column("scenes", justify="right")
+    for name in SPLIT_NAMES:
+        table.add_column(f"{name} %", justify="right")
+    for key, shares in result.achieved.items():
+        table.add_row(key, str(sum(result.counts[key].values())),
+                      *(f"{100 * shares[name]:.1f}" for name in SPLIT_NAMES))
+    Console(width=100).print(table)
+    click.echo(f"{len(result.groups)} object group(s); lists in {dataset}/splits/")
+    for warning in result.warnings:
+        click.echo(f"warning: {warning}", err=True)
