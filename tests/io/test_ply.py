@@ -326,7 +326,8 @@ def test_write_converts_bool_and_narrows_int64(tmp_path):
         ({"a b": np.zeros(2)}, {}, "without spaces"),
         ({}, {}, "at least one column"),
         ({"x": np.zeros(2)}, {"fmt": "binary"}, "fmt must be"),
-        ({"x": np.zeros(2)}, {"comments": ["two\nlines"]}, "line break"),
+        ({"x": np.zeros(2)}, {"comments": ["two\nlines"]}, "one line of ASCII"),
+        ({"x": np.zeros(2)}, {"comments": ["Würfel"]}, "one line of ASCII"),
     ],
 )
 def test_write_rejects_what_ply_cannot_hold_and_leaves_no_file(tmp_path, columns, kwargs, phrase):

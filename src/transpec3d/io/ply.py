@@ -164,8 +164,8 @@ def write_ply(
     _check_name("element", element)
     comments = list(comments)
     for comment in comments:
-        if "\n" in comment or "\r" in comment:
-            raise ValueError(f"a PLY comment cannot contain a line break: {comment!r}")
+        if "\n" in comment or "\r" in comment or not comment.isascii():
+            raise ValueError(f"a PLY comment is one line of ASCII text, not {comment!r}")
     arrays = {name: _ply_column(name, values) for name, values in columns.items()}
     if not arrays:
         raise ValueError("write_ply needs at least one column")
