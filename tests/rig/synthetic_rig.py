@@ -220,3 +220,65 @@ class TrueRig:
         points = scan(spheres, np.asarray(centre_s, float), 60.0, count, rng)
         return points / self.sensor2_scale
 
+
+
+# --- a whole capture directory -----------------------------------------------------------------
+
+SENSOR2 = {
+    "K1": [[2400.0, 0.0, 808.0], [0.0, 2400.0, 620.0], [0.0, 0.0, 1.0]],
+    "D1": [-0.05, 0.02, 0.0, 0.0, 0.0],
+    "K2": [[2410.0, 0.0, 800.0], [0.0, 2410.0, 615.0], [0.0, 0.0, 1.0]],
+    "D2": [-0.04, 0.01, 0.0, 0.0, 0.0],
+    "R": rotation_about_axis([0.0, 1.0, 0.0], np.deg2rad(-12.0)).tolist(),
+    "T": [-127.0, 0.5, 13.0],
+    "image_size": [1616, 1240], "rect_size": [1680, 1304], "flags": 0, "alpha": 0.0,
+}
+AXIS_ANGLES = list(range(0, 360, 20))
+PRISM_STEPS = 3140  # 100 steps per degree for the true Δα of 31.4°
+
+
+def write_cloud(path, points):
+    from transpec3d.io.ply import write_ply
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_ply(path, {"x": points[:, 0], "y": points[:, 1], "z": points[:, 2]})
+
+
+def capture_yaml():
+    return {
+        "format_version": 1, "rig_name": "synthetic-test-rig",
+        "specimens": {"ball_diameter_mm": BALL_DIAMETER,
+                      "hemisphere_diameter_mm": HEMISPHERE_DIAMETER,
+                      "hemisphere_centres_mm": NOMINAL_CENTRES.tolist(),
+                      "prism_face_size_mm": list(PRISM_FACE), "sphere_bar": BAR},
+        "table": {"specimen_angle_deg": 31.4, "axis_scan_angles_deg": AXIS_ANGLES,
+                  "prism_steps": PRISM_STEPS},
+        "stereo_calibration": {"rect_size": [1680, 1304], "flags": 0, "alpha": 0.0},
+    }
+
+
+BAR_POSES = (([0.0, 0.0, 450.0], [1.0, 0.2, 0.1]), ([30.0, -20.0, 520.0], [0.3, 1.0, -0.2]),
+             ([-40.0, 25.0, 480.0], [1.0, -0.5, 0.4]))
+
+
+def write_capture(root, rig: TrueRig, rng, *, ball_angles=AXIS_ANGLES, bar_poses=BAR_POSES):
+    """Write the calibration part of a capture directory (DESIGN.md §6.1) for `rig`."""
+    from transpec3d.io.yamlio import save_yaml
+
+    root.mkdir(parents=True, exist_ok=True)
+    data = capture_yaml()
+    data["table"]["axis_scan_angles_deg"] = list(ball_angles)
+    save_yaml(root / "capture.yaml", data)
+    calibration = root / "calibration"
+    calibration.mkdir(exist_ok=True)
+    save_yaml(calibration / "sensor2.yaml", SENSOR2)
+    for index, angle in enumerate(ball_angles):
+        write_cloud(calibration / "axis" / f"sphere_{index:02d}.ply", rig.scan_ball(angle, rng))
+    write_cloud(calibration / "angle" / "prism_0.ply", rig.scan_prism(0.0, rng))
+    write_cloud(calibration / "angle" / "prism_1.ply", rig.scan_prism(rig.delta_alpha_deg, rng))
+    write_cloud(calibration / "wcs" / "sensor1.ply", rig.scan_wcs_specimen("gt", rng))
+    write_cloud(calibration / "wcs" / "sensor2.ply",
+                rig.scan_wcs_specimen("s", rng) / rig.sensor2_scale)
+    for index, (centre, direction) in enumerate(bar_poses):
+        write_cloud(calibration / "spherebar" / f"bar_{index:02d}.ply",
+                    rig.scan_sphere_bar(np.array(centre), np.array(direction), rng))

@@ -2,5 +2,7 @@
 
 # One line per command module; each module decorates its command with ``@cli.command``.
 from transpec3d.cli import evaluate  # noqa: F401
+from transpec3d.cli import calibrate  # noqa: F401
 from transpec3d.cli import annotate  # noqa: F401
 from transpec3d.cli import split  # noqa: F401
+from transpec3d.cli import report  # noqa: F401

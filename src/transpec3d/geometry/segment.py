@@ -87,6 +87,32 @@ def remove_planes(points: np.ndarray, threshold: float, *, min_fraction: float =
     return planes, remaining
 
 
+def largest_patch(points: np.ndarray, plane: PlaneFit, threshold: float, *,
+                  seed: int = 0) -> PlaneFit:
+    """Refit `plane` on the largest connected patch of its inliers.
+
+    The inlier band of an infinite plane also catches points of every other surface it
+    crosses; the patch is the planar face itself, so its residuals measure flatness.
+
+    Parameters
+    ----------
+    points : ndarray (N, 3)
+        The cloud `plane` was fitted to (mm).
+    plane : PlaneFit
+        A fit whose ``inliers`` mask is over `points`.
+    threshold : float
+        RANSAC inlier distance of the refit (mm).
+    seed : int
+        RANSAC seed.
+    """
+    indices = np.flatnonzero(plane.inliers)
+    patch = indices[connected_components(points[indices]) == 0]
+    fit = fit_plane(points[patch], ransac_threshold=threshold, seed=seed)
+    inliers = np.zeros(len(points), dtype=bool)
+    inliers[patch[fit.inliers]] = True
+    return PlaneFit(fit.normal, fit.point, fit.residuals, inliers)
+
+
 def connected_components(points: np.ndarray, link_distance: float | None = None) -> np.ndarray:
     """Label the points (N, 3) by connected components of the "closer than" graph.
 

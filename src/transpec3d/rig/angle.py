@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from transpec3d.errors import TranspecError
-from transpec3d.geometry.fit import PlaneFit, fit_plane
-from transpec3d.geometry.segment import connected_components, remove_planes
+from transpec3d.geometry.fit import PlaneFit
+from transpec3d.geometry.segment import largest_patch, remove_planes
 
 _STATIC_ANGLE_DEG = 0.5
 _STATIC_OFFSET_MM = 1.0
@@ -58,7 +58,7 @@ def prism_faces(points_before: np.ndarray, points_after: np.ndarray, *, fit_thre
         if not moving:
             raise TranspecError(f"no prism face in the {name} prism scan: every plane found "
                                 f"is also in the other scan (the static background)")
-        face = _face_patch(np.asarray(points, dtype=float), moving[0], fit_threshold, seed)
+        face = largest_patch(np.asarray(points, dtype=float), moving[0], fit_threshold, seed=seed)
         faces.append(face.oriented_towards(viewpoint))
     return faces[0], faces[1]
 
@@ -79,15 +79,3 @@ def _same(first: PlaneFit, second: PlaneFit) -> bool:
     cosine = min(abs(first.normal @ second.normal), 1.0)
     return (np.rad2deg(np.arccos(cosine)) < _STATIC_ANGLE_DEG
             and abs(second.distances(first.point[None])[0]) < _STATIC_OFFSET_MM)
-
-
-def _face_patch(points, plane: PlaneFit, threshold, seed) -> PlaneFit:
-    """Refit `plane` on its largest connected patch (the band of an infinite plane also
-    catches points of other surfaces it crosses)."""
-    indices = np.flatnonzero(plane.inliers)
-    labels = connected_components(points[indices])
-    patch = indices[labels == 0]
-    fit = fit_plane(points[patch], ransac_threshold=threshold, seed=seed)
-    inliers = np.zeros(len(points), dtype=bool)
-    inliers[patch[fit.inliers]] = True
-    return PlaneFit(fit.normal, fit.point, fit.residuals, inliers)

@@ -69,7 +69,15 @@ class Rig:
     T_wcs_to_gt, T_wcs_to_s : ndarray (4, 4)
         The lab wcs (table angle 0) in sensor1's and in sensor2's frame.
     scale_factor : float
-        Sensor2 length correction from the sphere-bar check (nominal / measured).
+        Sensor2 length correction from the sphere-bar check (nominal / measured centre
+        distance, the mean over the bar poses). It multiplies lengths *measured by
+        sensor2*, i.e. its active-stereo clouds in frame s, about the left camera centre:
+        ``p_true = scale_factor · p_s``. ``transpec3d calibrate`` applies it to
+        ``calibration/wcs/sensor2.ply`` before fitting the hemispheres, so ``T_wcs_to_s``
+        (and everything chained from it) is in true mm; a consumer of a sensor2 cloud
+        (``scenes/<id>/sensor2_cloud.ply``) multiplies it the same way before using
+        ``T_wcs_to_s``. It is not folded into `sensor2` (K, R, T, P1, P2 stay as the
+        stereo calibration gave them).
     steps_per_degree : float or None
         Motor steps per degree of table rotation, when the prism step count was given.
     sensor1 : ReferenceSensor or None

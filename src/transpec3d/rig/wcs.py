@@ -15,7 +15,7 @@ import numpy as np
 from transpec3d.errors import TranspecError
 from transpec3d.geometry.fit import PlaneFit, SphereFit
 from transpec3d.geometry.frame import CentreMatch, frame_from_centres, match_centres
-from transpec3d.geometry.segment import segment_spheres
+from transpec3d.geometry.segment import largest_patch, segment_spheres
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,7 +31,9 @@ class WcsFit:
     match : CentreMatch
         Fitted against nominal centre distances.
     planes : list of PlaneFit
-        Planes removed before the segmentation (background, base plate), largest first.
+        Planes removed before the segmentation (background, base plate), in removal order,
+        each refitted on its largest connected patch with the fit threshold (for the
+        flatness figures).
     """
 
     T_wcs_to_sensor: np.ndarray
@@ -62,6 +64,7 @@ def fit_wcs(points: np.ndarray, nominal_centres: np.ndarray, hemisphere_diameter
     TranspecError
         Fewer than four hemispheres found, or centres that do not match the layout.
     """
+    points = np.asarray(points, dtype=float)
     segmentation = segment_spheres(points, hemisphere_diameter / 2.0,
                                    fit_threshold=fit_threshold, seed=seed)
     found = segmentation.spheres
@@ -74,4 +77,6 @@ def fit_wcs(points: np.ndarray, nominal_centres: np.ndarray, hemisphere_diameter
     match = match_centres(np.array([s.centre for s in candidates]), nominal_centres)
     spheres = [candidates[i] for i in match.order]
     return WcsFit(T_wcs_to_sensor=frame_from_centres(np.array([s.centre for s in spheres])),
-                  spheres=spheres, match=match, planes=segmentation.planes)
+                  spheres=spheres, match=match,
+                  planes=[largest_patch(points, plane, fit_threshold, seed=seed)
+                          for plane in segmentation.planes])

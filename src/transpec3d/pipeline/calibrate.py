@@ -1,0 +1,372 @@
+"""Calibrate a rig from a capture directory (DESIGN.md §4.1-4.5, §6.1): ``transpec3d calibrate``.
+
+Inputs (pinned names, all under the capture directory):
+
+- ``capture.yaml``: ``format_version: 1``; ``specimens`` (``ball_diameter_mm``,
+  ``hemisphere_diameter_mm``, ``hemisphere_centres_mm`` (4 × 3, they fix s0..s3),
+  ``sphere_bar`` when bar scans exist); ``table`` (``specimen_angle_deg`` α_S, default the
+  measured Δα; ``axis_scan_angles_deg`` optional, checked against the fitted angles;
+  ``prism_steps`` optional, gives steps per degree); ``stereo_calibration`` (passed to
+  :func:`transpec3d.stereo.checkerboard.calibrate_from_capture`); optional
+  ``calibration: {fit_threshold_mm: 0.15}``, the RANSAC inlier distance of every fit.
+- ``calibration/sensor2.yaml`` or ``calibration/stereo/left_NNN.png`` + ``right_NNN.png``;
+- ``calibration/axis/sphere_NN.ply`` (≥ 3, sensor1, in turning order);
+- ``calibration/angle/prism_0.ply``, ``prism_1.ply`` (sensor1);
+- ``calibration/wcs/sensor1.ply`` (gt frame, α = 0) and ``sensor2.ply`` (s frame, α_S);
+- optional ``calibration/spherebar/bar_NN.ply`` (sensor2) and ``calibration/camera3.yaml``
+  (``K``, ``D``, ``size [W, H]``, ``T_s_to_cam3``).
+
+Order: sensor2's calibration; the wcs in sensor1 (``T_wcs_to_gt``); the axis from the ball
+centres (gt, then wcs); Δα from the prism faces about that axis; sensor2's scale factor from
+the sphere bars; sensor2's hemisphere scan, multiplied by the scale factor, gives the
+specimen pose ``T_spec_to_s`` and ``T_wcs_to_s = T_spec_to_s · M(α_S)⁻¹``. Every fit's
+residuals and the VDI/VDE 2634-2 style figures go into ``rig.residuals`` and the report.
+The capture's ``background`` and ``measuring_volume_wcs`` keys are not used here: the
+specimen segmentation removes planes itself and the scans need no crop.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from transpec3d.errors import InputError, TranspecError
+from transpec3d.geometry.frame import PAIR_NAMES
+from transpec3d.geometry.transform import check_rigid, invert_transform
+from transpec3d.io.ply import read_ply
+from transpec3d.io.yamlio import load_yaml, require
+from transpec3d.rig import characterise
+from transpec3d.rig.angle import prism_faces, rotary_angle_deg, signed_angle_about
+from transpec3d.rig.axis import MIN_AXIS_SCANS, AxisFit, ball_fit, turning_axis
+from transpec3d.rig.chain import wcs_in_sensor2
+from transpec3d.rig.model import MonoCamera, Rig, TurningAxis
+from transpec3d.rig.rigfile import save_rig
+from transpec3d.rig.scale import SphereBarFit, fit_scale_model, fit_sphere_bar
+from transpec3d.rig.wcs import WcsFit, fit_wcs
+
+DEFAULT_FIT_THRESHOLD_MM = 0.15
+_SPHERE_SCAN = re.compile(r"^sphere_(\d{2,})\.ply$")
+_BAR_SCAN = re.compile(r"^bar_(\d{2,})\.ply$")
+
+
+@dataclass(frozen=True)
+class ReportTable:
+    """One table of the calibration report: a title, column names and rows of cells."""
+
+    title: str
+    columns: tuple[str, ...]
+    rows: list[tuple] = field(default_factory=list)
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationResult:
+    """The calibrated rig and the report tables that describe how well it fits."""
+
+    rig: Rig
+    tables: list[ReportTable]
+
+
+def calibrate_capture(capture_dir: str | os.PathLike, *,
+                      progress: Callable[[str], None] | None = None,
+                      out: str | os.PathLike | None = None) -> CalibrationResult:
+    """Calibrate the rig of a capture directory.
+
+    Parameters
+    ----------
+    capture_dir : str or os.PathLike
+        Capture directory (layout in the module docstring).
+    progress : callable, optional
+        Called with a short message before each step.
+    out : str or os.PathLike, optional
+        Where to write the rig file (atomically); nothing is written without it.
+
+    Returns
+    -------
+    CalibrationResult
+
+    Raises
+    ------
+    InputError
+        A missing or inconsistent input, naming the file and what to do.
+    """
+    root = Path(capture_dir)
+    say = progress or (lambda message: None)
+    capture_path = root / "capture.yaml"
+    capture = load_yaml(capture_path)
+    _check_version(capture, capture_path)
+    specimens = require(capture, "specimens", dict, capture_path)
+    table = capture.get("table") or {}
+    threshold = _fit_threshold(capture, capture_path)
+    calibration = root / "calibration"
+
+    say("sensor2 stereo calibration")
+    from transpec3d.stereo.checkerboard import calibrate_from_capture
+    stereo, stereo_report = calibrate_from_capture(root, capture.get("stereo_calibration"))
+
+    say("wcs from sensor1's hemisphere scan")
+    nominal = require(specimens, "hemisphere_centres_mm", (4, 3), capture_path, where="specimens")
+    hemisphere = require(specimens, "hemisphere_diameter_mm", float, capture_path,
+                         where="specimens")
+    wcs_gt = _fit_wcs_file(calibration / "wcs" / "sensor1.ply", nominal, hemisphere, threshold)
+    T_wcs_to_gt = wcs_gt.T_wcs_to_sensor
+
+    say("turning axis from the ball scans")
+    ball = require(specimens, "ball_diameter_mm", float, capture_path, where="specimens")
+    axis_fit, balls = _fit_axis(calibration / "axis", ball, threshold)
+    axis_point, axis_direction = axis_fit.transformed(invert_transform(T_wcs_to_gt))
+    axis_angles = _axis_angle_check(axis_fit, balls, table, capture_path)
+
+    say("rotary angle from the prism scans")
+    faces = _prism_faces(calibration / "angle", threshold)
+    delta_alpha = rotary_angle_deg(faces[0].normal, faces[1].normal, axis_fit.direction)
+    steps = table.get("prism_steps")
+    steps_per_degree = None if steps is None else require(
+        table, "prism_steps", float, capture_path, where="table") / delta_alpha
+
+    bars = _fit_sphere_bars(calibration / "spherebar", specimens, capture_path, threshold, say)
+    scale_factor = float(np.mean([bar.scale for bar in bars])) if bars else 1.0
+
+    say("wcs from sensor2's hemisphere scan")
+    specimen_angle = (require(table, "specimen_angle_deg", float, capture_path, where="table")
+                      if "specimen_angle_deg" in table else delta_alpha)
+    wcs_s = _fit_wcs_file(calibration / "wcs" / "sensor2.ply", nominal, hemisphere, threshold,
+                          scale=scale_factor)
+    T_wcs_to_s = wcs_in_sensor2(wcs_s.T_wcs_to_sensor, axis_point, axis_direction,
+                                specimen_angle)
+
+    camera3 = _load_camera3(calibration / "camera3.yaml")
+    residuals = {
+        "sensor2_calibration": _stereo_figures(stereo_report),
+        "axis": _axis_figures(axis_fit, balls, ball, axis_angles),
+        "rotary_angle": {"face_0": characterise.plane_figures(faces[0]),
+                         "face_1": characterise.plane_figures(faces[1])},
+        "wcs_sensor1": _wcs_figures(wcs_gt, hemisphere),
+        "wcs_sensor2": _wcs_figures(wcs_s, hemisphere),
+    }
+    if bars:
+        residuals["sphere_bar"] = characterise.sphere_bar_figures(
+            bars, fit_scale_model(np.array([b.midpoint for b in bars]), [b.scale for b in bars]),
+            specimens["sphere_bar"]["diameters_mm"])
+    rig = Rig(sensor2=stereo, axis=TurningAxis(point=axis_point, direction=axis_direction),
+              delta_alpha_deg=delta_alpha, specimen_angle_deg=float(specimen_angle),
+              T_wcs_to_gt=T_wcs_to_gt, T_wcs_to_s=T_wcs_to_s, scale_factor=scale_factor,
+              steps_per_degree=steps_per_degree, camera3=camera3, residuals=residuals)
+    if out is not None:
+        say(f"writing {out}")
+        save_rig(out, rig)
+    return CalibrationResult(rig=rig, tables=_tables(rig, wcs_gt, wcs_s))
+
+
+# --- inputs ----------------------------------------------------------------------------------
+
+def _check_version(capture: dict, path: Path) -> None:
+    version = require(capture, "format_version", int, path)
+    if version != 1:
+        raise InputError(path, f"format_version: this version reads 1, the file has {version}")
+
+
+def _fit_threshold(capture: dict, path: Path) -> float:
+    section = capture.get("calibration") or {}
+    if "fit_threshold_mm" not in section:
+        return DEFAULT_FIT_THRESHOLD_MM
+    value = require(section, "fit_threshold_mm", float, path, where="calibration")
+    if not value > 0:
+        raise InputError(path, f"calibration.fit_threshold_mm: must be > 0, got {value}")
+    return value
+
+
+def _read_cloud(path: Path, what: str) -> np.ndarray:
+    if not path.is_file():
+        raise InputError(path, f"missing: save {what} here (PLY with x, y, z in mm)")
+    columns = read_ply(path, properties=["x", "y", "z"])
+    points = np.column_stack([columns[k].astype(float) for k in ("x", "y", "z")])
+    if np.count_nonzero(np.all(np.isfinite(points), axis=1)) < 100:
+        raise InputError(path, f"holds fewer than 100 valid points; rescan {what}")
+    return points
+
+
+def _numbered(folder: Path, pattern: re.Pattern) -> list[Path]:
+    if not folder.is_dir():
+        return []
+    files = [(int(m.group(1)), folder / name) for name in os.listdir(folder)
+             if (m := pattern.match(name))]
+    return [path for _, path in sorted(files)]
+
+
+def _fit_wcs_file(path: Path, nominal, diameter, threshold, scale: float = 1.0) -> WcsFit:
+    points = _read_cloud(path, "the four-hemisphere specimen scan") * scale
+    try:
+        return fit_wcs(points, nominal, diameter, fit_threshold=threshold)
+    except TranspecError as error:
+        raise InputError(path, f"{error}; check the scan and specimens in capture.yaml") from None
+
+
+def _fit_axis(folder: Path, diameter: float, threshold: float):
+    paths = _numbered(folder, _SPHERE_SCAN)
+    if len(paths) < MIN_AXIS_SCANS:
+        raise InputError(folder, f"found {len(paths)} ball scans sphere_NN.ply, need at least "
+                                 f"{MIN_AXIS_SCANS} (the paper uses 18, one per 20° of table turn)")
+    balls = []
+    for index, path in enumerate(paths):
+        try:
+            balls.append(ball_fit(_read_cloud(path, "a ball scan"), diameter,
+                                  fit_threshold=threshold, seed=index))
+        except TranspecError as error:
+            raise InputError(path, f"{error}; check specimens.ball_diameter_mm") from None
+    return turning_axis(np.array([b.centre for b in balls])), balls
+
+
+def _axis_angle_check(axis_fit: AxisFit, balls, table: dict, path: Path):
+    """Fitted table angle of each ball position minus the nominal one (degrees), or None."""
+    if "axis_scan_angles_deg" not in table:
+        return None
+    nominal = require(table, "axis_scan_angles_deg", (-1,), path, where="table")
+    if len(nominal) != len(balls):
+        raise InputError(path, f"table.axis_scan_angles_deg lists {len(nominal)} angles but "
+                               f"there are {len(balls)} ball scans")
+    offsets = [b.centre - axis_fit.point for b in balls]
+    fitted = np.array([np.rad2deg(signed_angle_about(offsets[0], o, axis_fit.direction))
+                       for o in offsets])
+    return (fitted - (nominal - nominal[0]) + 180.0) % 360.0 - 180.0
+
+
+def _prism_faces(folder: Path, threshold: float):
+    before = _read_cloud(folder / "prism_0.ply", "the prism scan with its face towards sensor1")
+    after = _read_cloud(folder / "prism_1.ply", "the prism scan turned towards sensor2")
+    try:
+        return prism_faces(before, after, fit_threshold=threshold)
+    except TranspecError as error:
+        raise InputError(folder, str(error)) from None
+
+
+def _fit_sphere_bars(folder: Path, specimens: dict, capture_path: Path, threshold, say):
+    paths = _numbered(folder, _BAR_SCAN)
+    if not paths:
+        return []
+    say(f"sensor2 scale from {len(paths)} sphere-bar scans")
+    bar = require(specimens, "sphere_bar", dict, capture_path, where="specimens")
+    distance = require(bar, "distance_mm", float, capture_path, where="specimens.sphere_bar")
+    diameters = require(bar, "diameters_mm", (2,), capture_path, where="specimens.sphere_bar")
+    fits: list[SphereBarFit] = []
+    for index, path in enumerate(paths):
+        try:
+            fits.append(fit_sphere_bar(_read_cloud(path, "a sphere-bar scan"), distance,
+                                       diameters, fit_threshold=threshold, seed=index))
+        except TranspecError as error:
+            raise InputError(path, f"{error}; check specimens.sphere_bar") from None
+    return fits
+
+
+def _load_camera3(path: Path) -> MonoCamera | None:
+    if not path.exists():
+        return None
+    data = load_yaml(path)
+    size = require(data, "size", (2,), path)
+    if np.any(size < 2) or np.any(size != np.round(size)):
+        raise InputError(path, f"size: expected [W, H] as two integers >= 2, got {size.tolist()}")
+    try:
+        T = check_rigid(require(data, "T_s_to_cam3", (4, 4), path), "T_s_to_cam3")
+    except TranspecError as error:
+        raise InputError(path, str(error)) from None
+    return MonoCamera(K=require(data, "K", (3, 3), path), D=require(data, "D", (-1,), path),
+                      size=(int(size[0]), int(size[1])), T_s_to_cam3=T)
+
+
+# --- figures -----------------------------------------------------------------------------------
+
+def _stereo_figures(report) -> dict:
+    figures = {"source": report.source, "views_used": len(report.used),
+               "views_rejected": len(report.rejected), "views_undetected": len(report.undetected),
+               "focal_px": report.focal, "baseline_mm": report.baseline, "doffs_px": report.doffs}
+    if report.rms is not None:
+        figures["reprojection_rms_px"] = report.rms
+    return figures
+
+
+def _axis_figures(axis_fit: AxisFit, balls, ball_diameter, angle_errors) -> dict:
+    figures = {"scans": len(balls), "circle_radius_mm": axis_fit.circle.radius,
+               "circle_rms_mm": axis_fit.circle.rms,
+               "circle_range_mm": axis_fit.circle.residual_range,
+               "balls": characterise.spheres_summary(balls, ball_diameter)}
+    if angle_errors is not None:
+        figures["angle_error_max_abs_deg"] = float(np.max(np.abs(angle_errors)))
+    return figures
+
+
+def _wcs_figures(wcs: WcsFit, diameter: float) -> dict:
+    errors = wcs.match.distances - wcs.match.nominal_distances
+    return {"centre_distance_errors_mm": dict(zip(PAIR_NAMES, errors.tolist())),
+            "centre_distance_rms_mm": wcs.match.rms_mismatch,
+            "hemispheres": characterise.spheres_summary(wcs.spheres, diameter),
+            "planes": [characterise.plane_figures(p) for p in wcs.planes]}
+
+
+def _tables(rig: Rig, wcs_gt: WcsFit, wcs_s: WcsFit) -> list[ReportTable]:
+    r = rig.residuals
+
+    def um(value):
+        return f"{1000.0 * value:.1f}"
+
+    summary = ReportTable("Rig", ("quantity", "value"), [
+        ("Δα (deg)", f"{rig.delta_alpha_deg:.5f}"),
+        ("α_S, specimen angle (deg)", f"{rig.specimen_angle_deg:.5f}"),
+        ("steps per degree", "-" if rig.steps_per_degree is None else f"{rig.steps_per_degree:.4f}"),
+        ("axis point, wcs (mm)", _vector(rig.axis.point, 4)),
+        ("axis direction, wcs", _vector(rig.axis.direction, 6)),
+        ("sensor2 scale factor", f"{rig.scale_factor:.7f}"),
+        ("T_wcs_to_gt translation (mm)", _vector(rig.T_wcs_to_gt[:3, 3], 4)),
+        ("T_wcs_to_s translation (mm)", _vector(rig.T_wcs_to_s[:3, 3], 4)),
+    ])
+    fits = ReportTable("Fits (µm)", ("fit", "RMS", "range / P_F", "P_S", "points"))
+    axis = r["axis"]
+    fits.rows.append((f"axis circle ({axis['scans']} ball centres)", um(axis["circle_rms_mm"]),
+                      um(axis["circle_range_mm"]), "-", str(axis["scans"])))
+    fits.rows.append(_sphere_row("balls, sensor1 (worst)", axis["balls"], um))
+    for name, key in (("hemispheres, sensor1 (worst)", "wcs_sensor1"),
+                      ("hemispheres, sensor2 (worst)", "wcs_sensor2")):
+        fits.rows.append(_sphere_row(name, r[key]["hemispheres"], um))
+        for index, plane in enumerate(r[key]["planes"]):
+            fits.rows.append((f"  plane {index} of that scan (std {um(plane['std_mm'])})",
+                              um(plane["rms_mm"]), um(plane["flatness_mm"]), "-",
+                              str(plane["inliers"])))
+    for index in (0, 1):
+        face = r["rotary_angle"][f"face_{index}"]
+        fits.rows.append((f"prism face {index} (std {um(face['std_mm'])})", um(face["rms_mm"]),
+                          um(face["flatness_mm"]), "-", str(face["inliers"])))
+    if "sphere_bar" in r:
+        fits.rows.append(_sphere_row("bar spheres, sensor2 (worst)", r["sphere_bar"]["spheres"], um))
+    distances = ReportTable("Hemisphere centre distances (mm)",
+                            ("pair", "nominal", "sensor1", "sensor2 (scaled)"),
+                            [(name, f"{n:.4f}", f"{a:.4f}", f"{b:.4f}") for name, n, a, b in zip(
+                                PAIR_NAMES, wcs_gt.match.nominal_distances, wcs_gt.match.distances,
+                                wcs_s.match.distances)])
+    tables = [summary, fits, distances]
+    if "sphere_bar" in r:
+        bar = r["sphere_bar"]
+        model = bar["scale_model"]
+        rows = [(f"pose {i}", f"{f:.7f}", um(e)) for i, (f, e) in enumerate(
+            zip(bar["scale_factors"], bar["spacing_error_mm"]))]
+        terms = " + ".join(f"{c:.3g}·{t}" if t != "1" else f"{c:.7f}"
+                           for t, c in zip(model["terms"], model["coefficients"]))
+        rows.append(("model", terms, f"residual RMS {model['residual_rms']:.2e}"))
+        tables.append(ReportTable("Sphere bar (sensor2)", ("pose", "scale factor",
+                                                           "spacing error S_D (µm)"), rows))
+    stereo = r["sensor2_calibration"]
+    tables.append(ReportTable("Sensor2 stereo calibration", ("quantity", "value"),
+                              [(k, f"{v:.6g}" if isinstance(v, float) else str(v))
+                               for k, v in stereo.items()]))
+    return tables
+
+
+def _sphere_row(name: str, summary: dict, um) -> tuple:
+    return (name, um(summary["rms_max_mm"]), um(summary["probing_form_max_mm"]),
+            um(summary["probing_size_max_abs_mm"]), f"{summary['count']} spheres")
+
+
+def _vector(values, digits: int) -> str:
+    return "[" + ", ".join(f"{v:.{digits}f}" for v in values) + "]"
