@@ -1,0 +1,107 @@
+"""Static HTML for the data-set report: one self-contained page, images as relative links.
+
+No scripts and no external resources, so the page opens from disk in any browser. Every
+text is escaped. :func:`render_report` takes a plain dictionary (built by
+:mod:`transpec3d.pipeline.report`) so that layout and data gathering stay apart.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+
+_STYLE = """
+body { font-family: system-ui, sans-serif; margin: 1.5em auto; max-width: 1200px; color: #222; }
+h1 { font-size: 1.6em; } h2 { border-bottom: 1px solid #ccc; padding-bottom: .2em; margin-top: 2em; }
+table { border-collapse: collapse; margin: .6em 0 1.2em; font-size: .85em; }
+th, td { border: 1px solid #ccc; padding: .2em .5em; text-align: right; }
+th { background: #f0f0f0; } td.text, th.text { text-align: left; }
+caption { caption-side: bottom; text-align: left; font-size: .85em; color: #555; padding-top: .3em; }
+.gallery { display: flex; flex-wrap: wrap; gap: 1em; }
+figure { margin: 0; } figcaption { font-size: .8em; color: #444; max-width: 480px; }
+.scene { border: 1px solid #ddd; padding: .6em; margin-bottom: 1em; }
+.scene img, .method img { max-width: 480px; height: auto; border: 1px solid #999; }
+.note { font-size: .85em; color: #555; }
+"""
+
+
+def escape(value) -> str:
+    """HTML-escaped text of any value."""
+    return html.escape(str(value), quote=True)
+
+
+def format_number(value, digits: int = 2) -> str:
+    """A table cell: fixed digits, ``inf``, or an en dash for NaN / None."""
+    if value is None:
+        return "–"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "–"
+        if math.isinf(value):
+            return "inf"
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def table(headers: list[str], rows: list[list], caption: str = "", text_columns: int = 1) -> str:
+    """An HTML table; the first `text_columns` columns are left-aligned text."""
+    def cell(tag: str, index: int, value) -> str:
+        klass = ' class="text"' if index < text_columns else ""
+        return f"<{tag}{klass}>{escape(format_number(value))}</{tag}>"
+
+    head = "".join(cell("th", i, h) for i, h in enumerate(headers))
+    body = "".join("<tr>" + "".join(cell("td", i, v) for i, v in enumerate(row)) + "</tr>\n" for row in rows)
+    cap = f"<caption>{escape(caption)}</caption>" if caption else ""
+    return f"<table>{cap}<thead><tr>{head}</tr></thead>\n<tbody>\n{body}</tbody></table>\n"
+
+
+def figure(src: str, alt: str, caption: str = "") -> str:
+    """An image with a caption; `src` is relative to the page."""
+    cap = f"<figcaption>{escape(caption)}</figcaption>" if caption else ""
+    return f'<figure><img src="{escape(src)}" alt="{escape(alt)}">{cap}</figure>\n'
+
+
+def render_report(context: dict) -> str:
+    """The whole page.
+
+    Parameters
+    ----------
+    context : dict
+        ``title``, ``subtitle``; ``summary`` (rows of label, value); ``categories``,
+        ``splits`` (``{"headers", "rows"}``); ``figures`` (``{"src", "alt", "caption"}``);
+        ``colour_note``; ``gallery`` (per scene: ``id``, ``caption``, ``images`` as figures);
+        ``evaluation_figures`` (figures over all methods); ``methods`` (per method: ``name``, ``note``, ``tables`` as ``{"title", "headers",
+        "rows", "caption"}``, ``figures``, ``error_maps`` as figures).
+    """
+    parts = [f"<h1>{escape(context['title'])}</h1>", f"<p class=\"note\">{escape(context['subtitle'])}</p>"]
+    parts.append('<h2 id="statistics">Data-set statistics</h2>')
+    parts.append(table(["", "value"], context["summary"], text_columns=2))
+    for key, title in (("categories", "Categories"), ("splits", "Splits")):
+        block = context[key]
+        parts.append(f"<h3>{escape(title)}</h3>")
+        parts.append(table(block["headers"], block["rows"], block.get("caption", ""), block.get("text_columns", 1)))
+    parts.append('<div class="gallery">' + "".join(figure(**f) for f in context["figures"]) + "</div>")
+    parts.append('<h2 id="gallery">Gallery</h2>')
+    parts.append(f"<p class=\"note\">{escape(context['colour_note'])}</p>")
+    for scene in context["gallery"]:
+        parts.append(f'<div class="scene"><h3>{escape(scene["id"])}</h3><p class="note">{escape(scene["caption"])}</p>'
+                     '<div class="gallery">' + "".join(figure(**f) for f in scene["images"]) + "</div></div>")
+    parts.append('<h2 id="evaluation">Evaluation</h2>')
+    if not context["methods"]:
+        parts.append('<p class="note">No evaluation results yet: run <code>transpec3d evaluate DATASET '
+                     '--method sgbm</code> (results go to DATASET/evaluation/), then this report again.</p>')
+    parts.append('<div class="gallery">' + "".join(figure(**f) for f in context.get("evaluation_figures", [])) + "</div>")
+    for method in context["methods"]:
+        parts.append(f"<div class=\"method\"><h3>{escape(method['name'])}</h3><p class=\"note\">{escape(method['note'])}</p>")
+        for block in method["tables"]:
+            parts.append(f"<h4>{escape(block['title'])}</h4>")
+            parts.append(table(block["headers"], block["rows"], block.get("caption", ""), block.get("text_columns", 2)))
+        parts.append('<div class="gallery">' + "".join(figure(**f) for f in method["figures"]) + "</div>")
+        if method["error_maps"]:
+            parts.append("<h4>Predictions and error maps</h4>")
+            parts.append('<div class="gallery">' + "".join(figure(**f) for f in method["error_maps"]) + "</div>")
+        parts.append("</div>")
+    body = "\n".join(parts)
+    return (f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+            f"<title>{escape(context['title'])}</title>\n<style>{_STYLE}</style>\n</head>\n"
+            f"<body>\n{body}\n</body>\n</html>\n")
