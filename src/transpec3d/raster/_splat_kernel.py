@@ -1,0 +1,45 @@
+"""Numba kernel of the simple projection: a bilinear splat of each point (DESIGN.md §4.7)."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from transpec3d.raster._average_kernel import FIRST_VALUE, SUM_WEIGHT, SUM_WEIGHTED_VALUE
+
+
+@njit(cache=True)
+def splat_points(x, y, v, height, width, acc, count):
+    """Give each point's value to the pixels (floor(x), floor(y)) … (+1, +1) it lies between.
+
+    The bilinear weights are candidates accumulated in `acc`, `count` as described in
+    :mod:`._average_kernel`; a weight of 0 (a point exactly on a pixel row or column) still
+    counts as a candidate, as in the reference.
+    """
+    for i in range(x.shape[0]):
+        fx = math.floor(x[i])
+        fy = math.floor(y[i])
+        if fx < -1.0 or fy < -1.0 or fx >= width or fy >= height:
+            continue
+        ix = int(fx)
+        iy = int(fy)
+        rx = x[i] - fx
+        ry = y[i] - fy
+        value = v[i]
+        for dy in range(2):
+            py = iy + dy
+            if py < 0 or py >= height:
+                continue
+            wy = ry if dy else 1.0 - ry
+            for dx in range(2):
+                px = ix + dx
+                if px < 0 or px >= width:
+                    continue
+                weight = (rx if dx else 1.0 - rx) * wy
+                pixel = py * width + px
+                if count[pixel] == 0:
+                    acc[pixel, FIRST_VALUE] = value
+                count[pixel] += 1
+                acc[pixel, SUM_WEIGHT] += weight
+                acc[pixel, SUM_WEIGHTED_VALUE] += weight * value

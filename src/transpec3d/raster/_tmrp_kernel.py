@@ -1,0 +1,264 @@
+"""Numba kernels of TMRP: raster placement and triangle rasterisation (DESIGN.md §4.7).
+
+Storing every candidate of every pixel would take hundreds of MB for a 0.37 Mpx raster,
+so the reference filter is resolved on the fly:
+
+1. The first pass accumulates all candidates of each pixel and tracks the reference
+   candidate (the first, in the reference program's order, with the smallest / largest
+   value) and the range of the candidates' raster indices.
+2. :func:`find_conflicts` marks the pixels where some candidate lies more than 1 raster
+   step from the reference (foreground and background meet there; typically a few
+   percent of the pixels) and clears their sums.
+3. A second pass (``conflict_pass=True``) re-rasterises only the triangles touching a
+   marked 8×8 tile and accumulates, in marked pixels, the candidates within ±1 of the
+   reference.
+
+Candidates of one pixel are produced in the reference program's order: raster cells row by
+row, and within a cell the triangles (TL,TR,BL), (TR,BL,BR), (BL,BR,TL), (BR,TL,TR).
+The inside test evaluates exactly the reference's expressions, so pixels on triangle edges
+are decided identically; the barycentric weights use half the absolute cross products
+instead of the reference's Heron formula, which cancels to NaN on some edges.
+
+Pixel state: ``acc`` and ``count`` as in :mod:`._average_kernel` (``acc`` with a fourth
+column, the reference value, when filtering) and ``span`` (int16, one row per pixel): the
+reference's raster index and the range of all candidates' raster indices.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from transpec3d.raster._average_kernel import FIRST_VALUE, SUM_WEIGHT, SUM_WEIGHTED_VALUE
+
+FILTER_NONE = 0
+FILTER_MIN = 1
+FILTER_MAX = 2
+
+REFERENCE_VALUE = 3  # column of acc after the averaging columns
+N_FILTER_ACC_COLUMNS = 4
+
+# Columns of span.
+REF_RX = 0
+REF_RY = 1
+LOW_RX = 2
+HIGH_RX = 3
+LOW_RY = 4
+HIGH_RY = 5
+N_SPAN_COLUMNS = 6
+
+TILE_SHIFT = 3  # conflict tiles of 8×8 pixels
+
+# The triangles of a cell with corners (TL, TR, BL, BR) = (0, 1, 2, 3), in the reference's
+# order; a cell with three corners uses the first row on its compacted corners.
+_FULL_CELL_TRIANGLES = np.array([[0, 1, 2], [1, 2, 3], [2, 3, 0], [3, 0, 1]])
+
+
+@njit(cache=True)
+def place_on_raster(raster_x, raster_y, grid):
+    """Write each point's index into `grid[raster_y, raster_x]` (grid pre-filled with -1).
+
+    Returns
+    -------
+    duplicates : int
+        How many points landed on an already used raster cell.
+    first_duplicate : int
+        Index of the first such point, -1 if none.
+    """
+    duplicates = 0
+    first_duplicate = -1
+    for i in range(raster_x.shape[0]):
+        if grid[raster_y[i], raster_x[i]] >= 0:
+            if duplicates == 0:
+                first_duplicate = i
+            duplicates += 1
+        else:
+            grid[raster_y[i], raster_x[i]] = i
+    return duplicates, first_duplicate
+
+
+@njit(cache=True, inline="always")
+def _edge_sign(px, py, ax, ay, bx, by):
+    # Literally the reference's orientation expression for (p, a, b), pivot b: the same
+    # roundings give the same decision for pixels exactly on an edge.
+    return (px - bx) * (ay - by) - (ax - bx) * (py - by)
+
+
+@njit(cache=True, inline="always")
+def _clamped_span(low, high, size):
+    """Integer pixel range [floor(low), ceil(high)] clamped to [0, size-1]."""
+    first = min(max(math.floor(low), 0.0), size - 1.0)
+    last = min(max(math.ceil(high), 0.0), size - 1.0)
+    return int(first), int(last)
+
+
+@njit(cache=True)
+def rasterise_cells(
+    grid, x, y, v, raster_x, raster_y, height, width, max_value_jump, raster_filter,
+    conflict_pass, conflict, conflict_tiles, acc, count, span,
+):
+    """Rasterise every 2×2 cell of the raster `grid` (point indices, -1 empty).
+
+    Parameters
+    ----------
+    grid : ndarray (RH, RW) int32
+    x, y, v : ndarray (N,) float64
+        Image positions and values of the points.
+    raster_x, raster_y : ndarray (N,) int16
+        Raster indices relative to the grid origin.
+    height, width : int
+        Image size.
+    max_value_jump : float
+        Triangles whose vertex values differ by more are skipped (inf: off).
+    raster_filter : int
+        ``FILTER_NONE``, ``FILTER_MIN`` or ``FILTER_MAX``.
+    conflict_pass : bool
+        False: first pass over all pixels. True: second pass over pixels marked in
+        `conflict` (flat, uint8) whose tiles are marked in `conflict_tiles` (2-D, uint8).
+    acc, count, span : ndarray
+        Pixel state (see the module docstring), updated in place.
+    """
+    # Everything is in this one function on purpose: helpers taking arrays cost reference
+    # counting per call, which dominated the run time (millions of candidates).
+    corner = np.empty(4, dtype=np.int64)
+    for cy in range(grid.shape[0] - 1):
+        for cx in range(grid.shape[1] - 1):
+            present = 0
+            for dy in range(2):
+                for dx in range(2):
+                    index = grid[cy + dy, cx + dx]
+                    if index >= 0:
+                        corner[present] = index
+                        present += 1
+            if present < 3:
+                continue
+            # Four corners: both diagonals, four overlapping triangles. Three: one triangle
+            # of the present corners in TL, TR, BL, BR order (the compaction above).
+            for triangle in range(4 if present == 4 else 1):
+                i0 = corner[_FULL_CELL_TRIANGLES[triangle, 0]]
+                i1 = corner[_FULL_CELL_TRIANGLES[triangle, 1]]
+                i2 = corner[_FULL_CELL_TRIANGLES[triangle, 2]]
+                x0, y0, v0 = x[i0], y[i0], v[i0]
+                x1, y1, v1 = x[i1], y[i1], v[i1]
+                x2, y2, v2 = x[i2], y[i2], v[i2]
+                if max(v0, v1, v2) - min(v0, v1, v2) > max_value_jump:
+                    continue
+                first_x, last_x = _clamped_span(min(x0, x1, x2), max(x0, x1, x2), width)
+                if first_x == last_x:
+                    continue
+                first_y, last_y = _clamped_span(min(y0, y1, y2), max(y0, y1, y2), height)
+                if first_y == last_y:
+                    continue
+                if conflict_pass and not _touches_marked_tile(
+                    conflict_tiles, first_x, last_x, first_y, last_y
+                ):
+                    continue
+                for py_int in range(first_y, last_y + 1):
+                    py = float(py_int)
+                    for px_int in range(first_x, last_x + 1):
+                        px = float(px_int)
+                        d01 = _edge_sign(px, py, x0, y0, x1, y1)
+                        d12 = _edge_sign(px, py, x1, y1, x2, y2)
+                        d20 = _edge_sign(px, py, x2, y2, x0, y0)
+                        has_negative = (d01 < 0.0) | (d12 < 0.0) | (d20 < 0.0)
+                        has_positive = (d01 > 0.0) | (d12 > 0.0) | (d20 > 0.0)
+                        if has_negative & has_positive:
+                            continue
+                        pixel = py_int * width + px_int
+                        if conflict_pass and conflict[pixel] == 0:
+                            continue
+                        # Twice the areas of the sub-triangles opposite vertex 0, 1, 2.
+                        a0 = abs(d12)
+                        a1 = abs(d20)
+                        a2 = abs(d01)
+                        total = a0 + a1 + a2
+                        if total == 0.0:
+                            # Degenerate (collinear) triangle: no barycentric weights.
+                            continue
+                        w0 = a0 / total
+                        w1 = a1 / total
+                        w2 = a2 / total
+                        value = v0 * w0 + v1 * w1 + v2 * w2
+                        # The candidate takes the raster index of its heaviest vertex;
+                        # ties go to the later vertex.
+                        heaviest = i0
+                        weight = w0
+                        if w1 >= weight:
+                            heaviest = i1
+                            weight = w1
+                        if w2 >= weight:
+                            heaviest = i2
+                            weight = w2
+                        rx = raster_x[heaviest]
+                        ry = raster_y[heaviest]
+                        if conflict_pass and (
+                            abs(rx - span[pixel, REF_RX]) > 1
+                            or abs(ry - span[pixel, REF_RY]) > 1
+                        ):
+                            continue
+                        n = count[pixel]
+                        if n == 0:
+                            acc[pixel, FIRST_VALUE] = value
+                        count[pixel] = n + 1
+                        acc[pixel, SUM_WEIGHT] += weight
+                        acc[pixel, SUM_WEIGHTED_VALUE] += weight * value
+                        if conflict_pass or raster_filter == FILTER_NONE:
+                            continue
+                        if n == 0:
+                            acc[pixel, REFERENCE_VALUE] = value
+                            span[pixel, REF_RX] = rx
+                            span[pixel, REF_RY] = ry
+                            span[pixel, LOW_RX] = rx
+                            span[pixel, HIGH_RX] = rx
+                            span[pixel, LOW_RY] = ry
+                            span[pixel, HIGH_RY] = ry
+                            continue
+                        if (raster_filter == FILTER_MIN and value < acc[pixel, REFERENCE_VALUE]) or (
+                            raster_filter == FILTER_MAX and value > acc[pixel, REFERENCE_VALUE]
+                        ):
+                            acc[pixel, REFERENCE_VALUE] = value
+                            span[pixel, REF_RX] = rx
+                            span[pixel, REF_RY] = ry
+                        span[pixel, LOW_RX] = min(span[pixel, LOW_RX], rx)
+                        span[pixel, HIGH_RX] = max(span[pixel, HIGH_RX], rx)
+                        span[pixel, LOW_RY] = min(span[pixel, LOW_RY], ry)
+                        span[pixel, HIGH_RY] = max(span[pixel, HIGH_RY], ry)
+
+
+@njit(cache=True)
+def _touches_marked_tile(conflict_tiles, first_x, last_x, first_y, last_y):
+    for tile_y in range(first_y >> TILE_SHIFT, (last_y >> TILE_SHIFT) + 1):
+        for tile_x in range(first_x >> TILE_SHIFT, (last_x >> TILE_SHIFT) + 1):
+            if conflict_tiles[tile_y, tile_x]:
+                return True
+    return False
+
+
+@njit(cache=True)
+def find_conflicts(width, acc, count, span, conflict, conflict_tiles):
+    """Mark pixels holding a candidate more than 1 raster step from their reference.
+
+    Their count and sums are cleared for the conflict pass; each marked pixel's tile is
+    marked too. Returns the number of marked pixels.
+    """
+    marked = 0
+    for pixel in range(count.shape[0]):
+        if count[pixel] == 0:
+            continue
+        ref_rx = span[pixel, REF_RX]
+        ref_ry = span[pixel, REF_RY]
+        if (
+            span[pixel, HIGH_RX] - ref_rx > 1
+            or ref_rx - span[pixel, LOW_RX] > 1
+            or span[pixel, HIGH_RY] - ref_ry > 1
+            or ref_ry - span[pixel, LOW_RY] > 1
+        ):
+            marked += 1
+            conflict[pixel] = 1
+            conflict_tiles[(pixel // width) >> TILE_SHIFT, (pixel % width) >> TILE_SHIFT] = 1
+            count[pixel] = 0
+            acc[pixel, SUM_WEIGHT] = 0.0
+            acc[pixel, SUM_WEIGHTED_VALUE] = 0.0
+    return marked

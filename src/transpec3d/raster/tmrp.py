@@ -1,0 +1,234 @@
+"""TMRP — Triangle-Mesh-Rasterization-Projection of a raster point cloud (DESIGN.md §4.7).
+
+A sensor that measures on a regular raster (camera pixels, projector phases) yields points
+with a raster index ``(rx, ry)``. After the points are moved into a target image at
+positions ``(x, y)``, TMRP triangulates every 2×2 raster cell (both diagonals when all four
+corners exist) and rasterises the triangles into the image, interpolating the point values
+barycentrically. A reference filter (``min`` or ``max`` value) keeps, per pixel, only the
+candidates from raster neighbours of the extreme one, so that foreground and background
+seen in the same pixel are not mixed.
+
+This reproduces the reference program ``ply2image`` (Junger, Buch, Notni, Sensors 2023,
+23(16), 7030) except for the sub-triangle areas: they are half the absolute cross product
+here, where the reference uses Heron's formula and leaves NaN in some pixels that lie
+exactly on a triangle edge.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from transpec3d.errors import TranspecError
+from transpec3d.raster import _average_kernel, _tmrp_kernel
+from transpec3d.raster._average_kernel import N_AVERAGE_COLUMNS
+from transpec3d.raster._checks import check_points, check_shape
+
+RASTER_FILTERS = ("min", "max", "none")
+
+# Refuse rasters whose bounding box is absurdly sparse (a wrong property picked as the
+# raster index, say): the dense grid would not fit in memory.
+_MAX_EMPTY_CELLS_PER_POINT = 64
+_MIN_GRID_LIMIT = 1 << 22
+# Raster indices are kept as int16 per pixel (memory: 12 bytes per output pixel).
+_MAX_RASTER_SIDE = np.iinfo(np.int16).max
+
+
+def tmrp(
+    positions,
+    values,
+    raster_index,
+    shape,
+    raster_filter="min",
+    *,
+    max_value_jump=None,
+    relative_value_jump=None,
+    return_counts=False,
+):
+    """Project a raster point cloud densely into an image with TMRP.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, 2)
+        Image positions ``(x, y)`` of the points in pixels; the centre of pixel (0, 0) is
+        at (0.0, 0.0). Must be finite.
+    values : array_like, shape (N,)
+        Value of each point (depth in mm, disparity in px, …). Must be finite.
+    raster_index : array_like of int, shape (N,2)
+        Raster index ``(rx, ry)`` of each point; unique, and integer-valued if given as
+        floats.
+    shape : tuple of int
+        Output image shape ``(H, W)``.
+    raster_filter : {'min', 'max', 'none'}
+        Reference filter: per pixel keep only the candidates whose raster index is within
+        ±1 of the candidate with the smallest (``min``: nearest depth) or largest (``max``:
+        nearest disparity) value; ``none`` keeps all.
+    max_value_jump : float, optional
+        Not in the reference, off by default. Drop every triangle whose largest difference
+        between its vertex values exceeds this (value units), so that a depth
+        discontinuity is not bridged by a "rubber sheet" from foreground to background.
+    relative_value_jump : float, optional
+        Like `max_value_jump`, as a multiple of the cloud's typical step: the median
+        absolute value difference between horizontally or vertically adjacent raster
+        points (see :func:`typical_value_step`). If both are given, the smaller threshold
+        applies.
+    return_counts : bool
+        Also return how many candidates each pixel kept (after the filter).
+
+    Returns
+    -------
+    image : ndarray, shape (H, W), float64
+        Projected values, NaN where no candidate remains.
+    counts : ndarray, shape (H, W), int32
+        Only with ``return_counts=True``: candidates kept per pixel.
+
+    Raises
+    ------
+    TranspecError
+        Non-finite positions or values, duplicate or non-integer raster indices, a raster
+        smaller than 2×2, a bad shape or filter name.
+    """
+    height, width = check_shape(shape)
+    positions, values = check_points(positions, values)
+    if raster_filter not in RASTER_FILTERS:
+        raise TranspecError(
+            f"unknown raster filter {raster_filter!r}; use one of {', '.join(RASTER_FILTERS)}"
+        )
+    raster_x, raster_y, grid = place_points_on_raster(raster_index, positions.shape[0])
+    jump = _value_jump_threshold(values, grid, max_value_jump, relative_value_jump)
+
+    filter_code = {"none": _tmrp_kernel.FILTER_NONE, "min": _tmrp_kernel.FILTER_MIN,
+                   "max": _tmrp_kernel.FILTER_MAX}[raster_filter]
+    pixels = height * width
+    count = np.zeros(pixels, dtype=np.int32)
+    if raster_filter == "none":
+        acc = np.zeros((pixels, N_AVERAGE_COLUMNS))
+        span = np.zeros((0, _tmrp_kernel.N_SPAN_COLUMNS), dtype=np.int16)
+    else:
+        acc = np.zeros((pixels, _tmrp_kernel.N_FILTER_ACC_COLUMNS))
+        span = np.zeros((pixels, _tmrp_kernel.N_SPAN_COLUMNS), dtype=np.int16)
+    conflict = np.zeros(pixels if raster_filter != "none" else 0, dtype=np.uint8)
+    tile = 1 << _tmrp_kernel.TILE_SHIFT
+    conflict_tiles = np.zeros((-(-height // tile), -(-width // tile)), dtype=np.uint8)
+    x = positions[:, 0].copy()
+    y = positions[:, 1].copy()
+
+    def rasterise(conflict_pass):
+        _tmrp_kernel.rasterise_cells(
+            grid, x, y, values, raster_x, raster_y, height, width, jump, filter_code,
+            conflict_pass, conflict, conflict_tiles, acc, count, span,
+        )
+
+    rasterise(False)
+    if raster_filter != "none" and _tmrp_kernel.find_conflicts(
+        width, acc, count, span, conflict, conflict_tiles
+    ):
+        rasterise(True)
+    image = _average_kernel.finish_average(acc, count).reshape(height, width)
+    if return_counts:
+        return image, count.reshape(height, width)
+    return image
+
+
+def place_points_on_raster(raster_index, n_points):
+    """Validate raster indices and build the dense raster grid.
+
+    Parameters
+    ----------
+    raster_index : array_like, shape (N, 2)
+        Raster index ``(rx, ry)`` per point, integers (or integer-valued floats).
+    n_points : int
+        Expected N.
+
+    Returns
+    -------
+    raster_x, raster_y : ndarray, shape (N,), int16
+        Indices relative to the raster's minimum corner.
+    grid : ndarray, shape (RH, RW), int32
+        Point index at each raster position, -1 where there is none.
+    """
+    index = np.asarray(raster_index)
+    if index.ndim != 2 or index.shape != (n_points, 2):
+        raise TranspecError(f"raster index must have shape ({n_points}, 2), got {index.shape}")
+    if not (np.issubdtype(index.dtype, np.integer) or np.issubdtype(index.dtype, np.bool_)):
+        if not np.issubdtype(index.dtype, np.floating):
+            raise TranspecError(f"raster index must be integers, got dtype {index.dtype}")
+        bad = ~np.isfinite(index) | (index != np.floor(index))
+        if bad.any():
+            row = int(np.flatnonzero(bad.any(axis=1))[0])
+            raise TranspecError(
+                f"raster index contains {int(bad.any(axis=1).sum())} non-integer value(s) "
+                f"(first: point {row}, {tuple(index[row].tolist())})"
+            )
+    index = index.astype(np.int64)
+    if n_points == 0:
+        raise TranspecError("raster interpolation needs at least 2 raster columns and 2 rows; "
+                            "the cloud is empty")
+    low = index.min(axis=0)
+    raster_width, raster_height = (index.max(axis=0) - low + 1).tolist()
+    if raster_width < 2 or raster_height < 2:
+        raise TranspecError(
+            "raster interpolation needs at least 2 raster columns and 2 rows, got "
+            f"{raster_width}x{raster_height}"
+        )
+    if max(raster_width, raster_height) > _MAX_RASTER_SIDE:
+        raise TranspecError(
+            f"raster indices span {raster_width}x{raster_height}; at most {_MAX_RASTER_SIDE} "
+            "per side is supported"
+        )
+    if raster_width * raster_height > max(_MAX_EMPTY_CELLS_PER_POINT * n_points,
+                                           _MIN_GRID_LIMIT):
+        raise TranspecError(
+            f"raster indices span {raster_width}x{raster_height} cells for only {n_points} "
+            "points; is the raster property the right one?"
+        )
+    raster_x = (index[:, 0] - low[0]).astype(np.int16)
+    raster_y = (index[:, 1] - low[1]).astype(np.int16)
+    grid = np.full((raster_height, raster_width), -1, dtype=np.int32)
+    duplicates, first = _tmrp_kernel.place_on_raster(raster_x, raster_y, grid)
+    if duplicates:
+        rx, ry = index[first].tolist()
+        raise TranspecError(
+            f"{duplicates} point(s) reuse a raster index already taken "
+            f"(first: point {first} at raster index {rx}x{ry})"
+        )
+    return raster_x, raster_y, grid
+
+
+def typical_value_step(values, grid):
+    """Median absolute value difference between raster neighbours.
+
+    Parameters
+    ----------
+    values : ndarray, shape (N,)
+        Point values.
+    grid : ndarray, shape (RH, RW), int32
+        Dense raster of point indices, -1 empty (from :func:`place_points_on_raster`).
+
+    Returns
+    -------
+    float
+        The median over all horizontally or vertically adjacent pairs; NaN if there are
+        none.
+    """
+    dense = np.where(grid >= 0, values[np.maximum(grid, 0)], np.nan)
+    steps = np.concatenate([np.abs(np.diff(dense, axis=1)).ravel(),
+                            np.abs(np.diff(dense, axis=0)).ravel()])
+    steps = steps[np.isfinite(steps)]
+    return float(np.median(steps)) if steps.size else float("nan")
+
+
+def _value_jump_threshold(values, grid, max_value_jump, relative_value_jump):
+    threshold = np.inf
+    if max_value_jump is not None:
+        if not max_value_jump > 0:
+            raise TranspecError(f"max_value_jump must be positive, got {max_value_jump}")
+        threshold = float(max_value_jump)
+    if relative_value_jump is not None:
+        if not relative_value_jump > 0:
+            raise TranspecError(
+                f"relative_value_jump must be positive, got {relative_value_jump}"
+            )
+        step = typical_value_step(values, grid)
+        if np.isfinite(step):
+            threshold = min(threshold, relative_value_jump * step)
+    return threshold
