@@ -6,8 +6,9 @@ components of the object–scene graph ("groups"); a scene without objects is a 
 own. Each group belongs to the stratum of its scenes' category ``(top, sub)`` (the most
 common one when its scenes disagree). Within each stratum, groups are assigned largest first
 (ties in a seeded random order) to the split with the largest deficit, in scenes: its target
-share of the stratum minus what it holds there, plus the same for the whole data set. The
-second term keeps many small strata from all landing in ``train``.
+share of the stratum minus what it holds there, plus its share of all scenes assigned so far
+(this group included) minus what it holds overall. The second term keeps many small strata
+from all landing in ``train``.
 """
 
 from __future__ import annotations
@@ -141,7 +142,7 @@ def assign_splits(scenes: list[dict], ratios=DEFAULT_RATIOS, seed: int = 0) -> S
         strata.setdefault(stratum, []).append(group)
 
     total = len(scenes)
-    overall = np.zeros(3)
+    overall = np.zeros(3)  # scenes per split so far
     assigned: dict[str, int] = {}
     for stratum in sorted(strata):
         stratum_groups = sorted(strata[stratum], key=lambda g: (-len(g), tie_order[tuple(g)]))
@@ -149,7 +150,7 @@ def assign_splits(scenes: list[dict], ratios=DEFAULT_RATIOS, seed: int = 0) -> S
         counts = np.zeros(3)
         for group in stratum_groups:
             deficit = np.asarray(ratios) * stratum_size - counts
-            global_deficit = np.asarray(ratios) * total - overall
+            global_deficit = np.asarray(ratios) * (overall.sum() + len(group)) - overall
             choice = max(range(3), key=lambda s: (ratios[s] > 0,
                                                   round(deficit[s] + global_deficit[s], 9),
                                                   round(global_deficit[s], 9), -s))
