@@ -215,17 +215,60 @@ def first_hit(ox, oy, oz, dx, dy, dz, t_min, kind, to_local, params):
 
 
 @njit(cache=True, parallel=True)
-def cast_rays_kernel(origins, directions, t_min, kind, to_local, params, t_out, normals_out,
-                     index_out):
-    """:func:`first_hit` for every ray (N,) in parallel, into preallocated outputs."""
+def cast_rays_kernel(origins, directions, t_min, kind, to_local, params, primitive_ids,
+                     material_of, instance_of, code_of, t_out, points_out, normals_out,
+                     primitive_out, material_out, instance_out, code_out):
+    """:func:`first_hit` for every ray (N,) in parallel, into preallocated outputs.
+
+    The directions are normalised first, so ``t`` is a distance. `kind`, `to_local` and
+    `params` may be a subset of the packed primitives: `primitive_ids` maps their rows back
+    to packed indices, which index `material_of` and `instance_of`; `code_of` maps
+    material rows to codes. Misses give t = inf, NaN points, zero normals, index -1,
+    instance -1 and code 0.
+    """
     for r in prange(origins.shape[0]):
-        t, nx, ny, nz, index = first_hit(
-            origins[r, 0], origins[r, 1], origins[r, 2],
-            directions[r, 0], directions[r, 1], directions[r, 2],
-            t_min, kind, to_local, params)
+        ox = origins[r, 0]
+        oy = origins[r, 1]
+        oz = origins[r, 2]
+        length = math.sqrt(directions[r, 0] ** 2 + directions[r, 1] ** 2
+                           + directions[r, 2] ** 2)
+        dx = directions[r, 0] / length
+        dy = directions[r, 1] / length
+        dz = directions[r, 2] / length
+        t, nx, ny, nz, row = first_hit(ox, oy, oz, dx, dy, dz, t_min, kind, to_local, params)
         t_out[r] = t
         normals_out[r, 0] = nx
         normals_out[r, 1] = ny
         normals_out[r, 2] = nz
-        index_out[r] = index
+        if row < 0:
+            points_out[r, 0] = math.nan
+            points_out[r, 1] = math.nan
+            points_out[r, 2] = math.nan
+            primitive_out[r] = -1
+            material_out[r] = -1
+            instance_out[r] = -1
+            code_out[r] = 0
+        else:
+            points_out[r, 0] = ox + t * dx
+            points_out[r, 1] = oy + t * dy
+            points_out[r, 2] = oz + t * dz
+            index = primitive_ids[row]
+            primitive_out[r] = index
+            material_out[r] = material_of[index]
+            instance_out[r] = instance_of[index]
+            code_out[r] = code_of[material_of[index]]
 
+
+@njit(cache=True, parallel=True)
+def transform_directions(coordinates, matrix, out):
+    """``out[i] = normalise(matrix @ (x_i, y_i, 1))`` for image-plane coordinates (N, 2)."""
+    for i in prange(coordinates.shape[0]):
+        x = coordinates[i, 0]
+        y = coordinates[i, 1]
+        vx = matrix[0, 0] * x + matrix[0, 1] * y + matrix[0, 2]
+        vy = matrix[1, 0] * x + matrix[1, 1] * y + matrix[1, 2]
+        vz = matrix[2, 0] * x + matrix[2, 1] * y + matrix[2, 2]
+        length = math.sqrt(vx * vx + vy * vy + vz * vz)
+        out[i, 0] = vx / length
+        out[i, 1] = vy / length
+        out[i, 2] = vz / length

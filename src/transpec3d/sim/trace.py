@@ -16,7 +16,8 @@ import numpy as np
 
 from transpec3d.geometry.transform import invert_transform
 from transpec3d.rig.chain import table_motion
-from transpec3d.sim._trace_kernel import cast_rays_kernel, first_hit  # noqa: F401  (API)
+from transpec3d.sim._trace_kernel import (  # noqa: F401  (first_hit is part of the API)
+    cast_rays_kernel, first_hit, transform_directions)
 from transpec3d.sim.scene import SHAPE_PARAMS, Material, Scene, SceneObject
 
 __all__ = ["Hits", "PackedScene", "camera_rays", "cast_rays", "first_hit", "pack_scene",
@@ -191,31 +192,19 @@ def cast_rays(packed: PackedScene, origins: np.ndarray, directions: np.ndarray, 
     Hits
     """
     origins = np.ascontiguousarray(origins, dtype=float).reshape(-1, 3)
-    directions = np.asarray(directions, dtype=float).reshape(-1, 3)
-    directions = np.ascontiguousarray(
-        directions / np.linalg.norm(directions, axis=1, keepdims=True))
+    directions = np.ascontiguousarray(directions, dtype=float).reshape(-1, 3)
     if origins.shape != directions.shape:
         raise ValueError(f"origins {origins.shape} and directions {directions.shape} differ")
     skip = np.isin(packed.material_code[packed.material], list(opaque_skip_codes))
     kept = np.flatnonzero(~skip).astype(np.int32)
     n = origins.shape[0]
-    t = np.empty(n)
-    normals = np.empty((n, 3))
-    index = np.empty(n, dtype=np.int32)
+    t, points, normals = np.empty(n), np.empty((n, 3)), np.empty((n, 3))
+    primitive, material, instance, code = (np.empty(n, dtype=np.int32) for _ in range(4))
     cast_rays_kernel(origins, directions, float(t_min), packed.kind[kept],
                      np.ascontiguousarray(packed.to_local[kept]),
-                     np.ascontiguousarray(packed.params[kept]), t, normals, index)
-    hit = index >= 0
-    primitive = np.full(n, -1, dtype=np.int32)
-    primitive[hit] = kept[index[hit]]
-    material = np.full(n, -1, dtype=np.int32)
-    material[hit] = packed.material[primitive[hit]]
-    instance = np.full(n, -1, dtype=np.int32)
-    instance[hit] = packed.instance[primitive[hit]]
-    code = np.zeros(n, dtype=np.int32)
-    code[hit] = packed.material_code[material[hit]]
-    points = np.full((n, 3), np.nan)
-    points[hit] = origins[hit] + t[hit, None] * directions[hit]
+                     np.ascontiguousarray(packed.params[kept]), kept, packed.material,
+                     packed.instance, packed.material_code, t, points, normals, primitive,
+                     material, instance, code)
     return Hits(t=t, points=points, normals=normals, primitive=primitive, instance=instance,
                 material=material, code=code)
 
@@ -246,16 +235,19 @@ def camera_rays(K: np.ndarray, D, size, T_cam_to_wcs: np.ndarray, *,
     xs, ys = np.meshgrid(np.arange(width, dtype=float), np.arange(height, dtype=float))
     pixels = np.column_stack([xs.ravel(), ys.ravel()])
     K = np.asarray(K, dtype=float)
+    R_cam_to_wcs = np.asarray(T_cam_to_wcs, dtype=float)[:3, :3]
     if rectified_R is not None:
-        local = np.column_stack([pixels, np.ones(len(pixels))]) @ np.linalg.inv(K).T
-        local = local @ np.asarray(rectified_R, dtype=float)  # Rᵀ applied to row vectors
+        # pixel -> rectified ray (K⁻¹) -> camera (Rᵀ) -> wcs
+        matrix = R_cam_to_wcs @ np.asarray(rectified_R, dtype=float).T @ np.linalg.inv(K)
+        plane = pixels
     else:
         coefficients = np.zeros(5) if D is None else np.asarray(D, dtype=float).ravel()
         criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-12)
-        normalised = cv2.undistortPointsIter(pixels.reshape(-1, 1, 2), K, coefficients,
-                                             None, None, criteria).reshape(-1, 2)
-        local = np.column_stack([normalised, np.ones(len(normalised))])
-    directions = local @ T_cam_to_wcs[:3, :3].T
-    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    origins = np.repeat(T_cam_to_wcs[None, :3, 3], len(directions), axis=0)
-    return np.ascontiguousarray(origins), np.ascontiguousarray(directions)
+        plane = cv2.undistortPointsIter(pixels.reshape(-1, 1, 2), K, coefficients, None, None,
+                                        criteria).reshape(-1, 2).astype(float)
+        matrix = R_cam_to_wcs
+    directions = np.empty((len(plane), 3))
+    transform_directions(np.ascontiguousarray(plane), np.ascontiguousarray(matrix), directions)
+    origins = np.empty_like(directions)
+    origins[:] = np.asarray(T_cam_to_wcs, dtype=float)[:3, 3]
+    return origins, directions

@@ -1,0 +1,103 @@
+"""Sensor1, the thermal 3D reference sensor: its point cloud of a scene at table angle 0.
+
+One ray per pixel centre of sensor1's rectified left camera raster (the gt frame); a pixel
+gives a point where its ray first meets a thermally visible surface. Every object is opaque
+at the sensor's wavelengths except thin film, which transmits the 10.6 µm laser, so the
+ray passes through it; metal stops the ray but yields no point (the heat flows away). With
+``require_both_views`` a point also needs a free line of sight to the sensor's right camera
+(at ``(base, 0, 0)`` in gt). Points get Gaussian noise along the viewing ray and random
+dropouts, and keep their raster index (``raster_x``, ``raster_y``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from transpec3d.geometry.transform import apply_transform, invert_transform
+from transpec3d.sim.scene import MATERIAL_CODES, Scene
+from transpec3d.sim.trace import camera_rays, cast_rays, pack_scene
+
+#: Material codes sensor1's rays pass through.
+THERMALLY_TRANSPARENT = (MATERIAL_CODES["thin_film"],)
+#: Material codes that stop the rays without giving a point.
+THERMALLY_BLIND = (MATERIAL_CODES["metal"],)
+_SHADOW_EPSILON_MM = 1e-3
+
+
+@dataclass(frozen=True, eq=False)
+class ThermalScan:
+    """A sensor1 cloud.
+
+    Attributes
+    ----------
+    points : float64 (N, 3)
+        Measured points in the gt frame (mm), with noise.
+    raster_x, raster_y : int32 (N,)
+        Raster pixel of each point.
+    clean_points : float64 (N, 3)
+        The same points without noise (gt frame), for checks.
+    instance : int32 (N,)
+        Object instance of each point (0 background).
+    """
+
+    points: np.ndarray
+    raster_x: np.ndarray
+    raster_y: np.ndarray
+    clean_points: np.ndarray
+    instance: np.ndarray
+
+    def ply_columns(self) -> dict[str, np.ndarray]:
+        """Columns of ``sensor1.ply``: x y z (float64) raster_x raster_y (int32)."""
+        return {"x": self.points[:, 0], "y": self.points[:, 1], "z": self.points[:, 2],
+                "raster_x": self.raster_x, "raster_y": self.raster_y}
+
+
+def scan_scene(scene: Scene, rig, config: dict, rng: np.random.Generator) -> ThermalScan:
+    """Sensor1's cloud of `scene` at table angle 0 (background included).
+
+    Parameters
+    ----------
+    scene : Scene
+    rig : transpec3d.rig.model.Rig
+        True rig with ``sensor1`` filled.
+    config : dict
+        Simulator configuration (``sensor1.dropout_fraction``, ``base_mm``,
+        ``require_both_views``).
+    rng : numpy.random.Generator
+    """
+    return scan_packed(pack_scene(scene, 0.0, rig), rig, config, rng)
+
+
+def scan_packed(packed, rig, config: dict, rng: np.random.Generator) -> ThermalScan:
+    """Sensor1's cloud of an already packed scene (specimens use this directly)."""
+    s1 = config["sensor1"]
+    width, height = rig.sensor1.raster_size
+    T_gt_to_wcs = invert_transform(rig.T_wcs_to_gt)
+    origins, directions = camera_rays(rig.sensor1.K, None, (width, height), T_gt_to_wcs,
+                                      rectified_R=np.eye(3))
+    hits = cast_rays(packed, origins, directions, opaque_skip_codes=THERMALLY_TRANSPARENT)
+    keep = hits.valid & ~np.isin(hits.code, THERMALLY_BLIND)
+    if s1["require_both_views"]:
+        keep[keep] = _visible_from(packed, hits.points[keep],
+                                   apply_transform(T_gt_to_wcs, [s1["base_mm"], 0.0, 0.0]))
+    keep &= rng.random(keep.size) >= s1["dropout_fraction"]
+    index = np.flatnonzero(keep)
+    noise = rng.normal(0.0, rig.sensor1.noise_sigma_mm, index.size)
+    clean = hits.points[index]
+    noisy = clean + noise[:, None] * directions[index]
+    raster_y, raster_x = np.divmod(index, width)
+    return ThermalScan(points=apply_transform(rig.T_wcs_to_gt, noisy),
+                       raster_x=raster_x.astype(np.int32), raster_y=raster_y.astype(np.int32),
+                       clean_points=apply_transform(rig.T_wcs_to_gt, clean),
+                       instance=hits.instance[index])
+
+
+def _visible_from(packed, points: np.ndarray, eye: np.ndarray) -> np.ndarray:
+    """Boolean (N,): nothing opaque to sensor1 lies between each point and `eye` (wcs)."""
+    towards = eye - points
+    distance = np.linalg.norm(towards, axis=1)
+    hits = cast_rays(packed, points, towards, t_min=_SHADOW_EPSILON_MM,
+                     opaque_skip_codes=THERMALLY_TRANSPARENT)
+    return hits.t >= distance - _SHADOW_EPSILON_MM
