@@ -62,8 +62,7 @@ def render_stereo_raw(packed: PackedScene, rig_truth, emitter_positions_wcs, *,
         for all lightings.
     """
     calib = rig_truth.sensor2
-    T_s_to_wcs = invert_transform(rig_truth.T_wcs_to_s)
-    T_right_to_wcs = T_s_to_wcs @ invert_transform(make_transform(calib.R, calib.T))
+    T_s_to_wcs, T_right_to_wcs = sensor2_camera_poses(rig_truth)
     emitters = np.ascontiguousarray(np.asarray(emitter_positions_wcs, dtype=float).reshape(-1, 3))
     power = emitter_powers(emitters, rig_truth)
     views = []
@@ -92,6 +91,13 @@ def render_camera3(packed: PackedScene, rig_truth, rng: np.random.Generator) -> 
                                       emitters, emitter_powers(emitters, rig_truth),
                                       AMBIENT_IRRADIANCE)
     return expose(radiance[0], rng)
+
+
+def sensor2_camera_poses(rig_truth) -> tuple[np.ndarray, np.ndarray]:
+    """Poses ``T_s_to_wcs`` and ``T_right_to_wcs`` (4, 4) of sensor2's raw cameras."""
+    calib = rig_truth.sensor2
+    T_s_to_wcs = invert_transform(rig_truth.T_wcs_to_s)
+    return T_s_to_wcs, T_s_to_wcs @ invert_transform(make_transform(calib.R, calib.T))
 
 
 def render_radiance_images(packed: PackedScene, K, D, size, T_cam_to_wcs, emitters, power,

@@ -4,8 +4,10 @@ A diffuse surface gets its albedo pattern from band-limited gradient (Perlin-typ
 evaluated at the 3D surface point in the object's own frame, so the pattern sticks to the
 object when the table turns it and looks the same to both cameras of a stereo pair.
 
-The texture is a sum of octaves of noise with lattice cells of ``scale_mm``, ``scale_mm/2``,
-``scale_mm/4`` … mm. An octave contributes fully while its cell spans at least
+The texture is a sum of equally strong octaves of noise with lattice cells of
+``4·scale_mm``, ``2·scale_mm``, ``scale_mm``, ``scale_mm/2`` … mm (the coarse octaves keep
+some texture when a camera is scaled down). An octave contributes fully while its cell spans
+at least
 :data:`FULL_OCTAVE_PX` pixels at the hit's pixel footprint and fades out linearly to zero at
 :data:`MIN_OCTAVE_PX` pixels; finer octaves are left out. That keeps the finest detail just
 above the pixel pitch — texture for a matcher's window — while one sample per pixel does not
@@ -18,7 +20,8 @@ import math
 
 from numba import njit
 
-MAX_OCTAVES = 4
+MAX_OCTAVES = 6
+COARSE_OCTAVES = 2               # octaves coarser than scale_mm
 FULL_OCTAVE_PX = 4.0
 MIN_OCTAVE_PX = 2.0
 CONTRAST_GAIN = 2.2
@@ -107,7 +110,7 @@ def solid_texture(x, y, z, seed, scale_mm, footprint_mm):
     seed : int
         Texture seed of the material (non-negative).
     scale_mm : float
-        Lattice cell of the coarsest octave (mm): the largest feature size.
+        Characteristic feature size (mm): the lattice cell of the third-coarsest octave.
     footprint_mm : float
         Size of one pixel at the surface point (mm): distance along the ray times the
         camera's angular pixel size.
@@ -120,7 +123,7 @@ def solid_texture(x, y, z, seed, scale_mm, footprint_mm):
     """
     total = 0.0
     weight_sq = 0.0
-    cell = scale_mm
+    cell = scale_mm * 2.0 ** COARSE_OCTAVES
     for octave in range(MAX_OCTAVES):
         cell_px = cell / footprint_mm
         weight = min(1.0, (cell_px - MIN_OCTAVE_PX) / (FULL_OCTAVE_PX - MIN_OCTAVE_PX))
