@@ -42,8 +42,8 @@ def build_report(root: str | os.PathLike, out: str | os.PathLike | None = None, 
     Returns
     -------
     dict
-        ``page`` (path of index.html), ``n_scenes``, ``n_methods``, ``images`` (paths of
-        every image the page references).
+        ``page`` (path of index.html), ``n_scenes``, ``n_methods``, ``images`` (sorted
+        distinct paths of the images the page references).
     """
     from transpec3d.pipeline.evaluate import find_results, load_results
     from transpec3d.viz import plots
@@ -101,10 +101,8 @@ def build_report(root: str | os.PathLike, out: str | os.PathLike | None = None, 
     images += [out / f["src"] for scene in gallery for f in scene["images"]]
     for method in methods:
         images += [out / f["src"] for f in method["figures"] + method["error_maps"]]
-    if methods:
-        images.append(img / "error_colorbar.png")
     return {"page": str(page), "n_scenes": len(manifest.scenes), "n_methods": len(methods),
-            "images": [str(p) for p in images]}
+            "images": sorted({str(p) for p in images})}
 
 
 def _disparity_histogram(root: Path, manifest: layout.Manifest) -> tuple[np.ndarray, np.ndarray]:
