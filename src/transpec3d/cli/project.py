@@ -1,0 +1,114 @@
+"""``transpec3d project``: a PLY point cloud to a dense image (TMRP), ply2image-compatible."""
+
+from __future__ import annotations
+
+import click
+
+from transpec3d.cli import cli
+
+_RASTER_OPTIONS = ("x_raster_property", "y_raster_property")
+
+
+def _scale_options(axis: str, what: str):
+    """The --AXIS-scale, --AXIS-pre-scale-offset and --AXIS-post-scale-offset options."""
+
+    def decorate(command):
+        for name, default, text in (
+            ("post-scale-offset", 0.0, f"added to all {what} after scaling"),
+            ("pre-scale-offset", 0.0, f"added to all {what} before scaling"),
+            ("scale", 1.0, f"all {what} are multiplied by it"),
+        ):
+            command = click.option(f"--{axis}-{name}", type=float, default=default,
+                                   show_default=True, help=text.capitalize() + ".")(command)
+        return command
+
+    return decorate
+
+
+@cli.command("project")
+@click.argument("input_ply", metavar="IN.ply", type=click.Path(dir_okay=False))
+@click.option("-W", "--width", type=click.IntRange(min=1), required=True,
+              help="Output image width in pixels.")
+@click.option("-H", "--height", type=click.IntRange(min=1), required=True,
+              help="Output image height in pixels.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
+              help="Output image: .pfm, .bbf, .png (16-bit grey + alpha) or .npy.")
+@click.option("--method", type=click.Choice(["tmrp", "simple"]), default=None,
+              help="TMRP over the sensor raster, or the simple bilinear splat. [default: tmrp]")
+@click.option("--disable-raster", is_flag=True,
+              help="Same as --method simple (ply2image's name).")
+@click.option("--raster-filter", type=click.Choice(["min", "max", "none"]), default="min",
+              show_default=True,
+              help="Per pixel keep the raster neighbours of the smallest value (nearest depth) "
+                   "or the largest (nearest disparity), or keep all.")
+@click.option("-x", "--x-property", default="x", show_default=True,
+              help="PLY vertex property of the x image position.")
+@click.option("-y", "--y-property", default="y", show_default=True,
+              help="PLY vertex property of the y image position.")
+@click.option("-v", "--value-property", default="z", show_default=True,
+              help="PLY vertex property of the pixel value.")
+@click.option("--x-raster-property", default=None,
+              help="PLY vertex property of the x raster index. [default: raster_x]")
+@click.option("--y-raster-property", default=None,
+              help="PLY vertex property of the y raster index. [default: raster_y]")
+@_scale_options("x", "x values")
+@_scale_options("y", "y values")
+@_scale_options("value", "pixel values")
+@click.option("--max-value-jump", type=float, default=None,
+              help="Drop triangles whose vertex values differ by more than this (value units, "
+                   "after scaling), so depth discontinuities are not bridged. Off by default.")
+@click.option("--relative-value-jump", type=float, default=None,
+              help="Like --max-value-jump, in multiples of the median value step between "
+                   "raster neighbours (e.g. 10). Off by default.")
+@click.option("--counts", "counts_path", type=click.Path(dir_okay=False), default=None,
+              help="Also write the per-pixel candidate counts (TMRP) to this .npy or .pfm.")
+def project_command(input_ply, width, height, output, method, disable_raster, raster_filter,
+                    x_property, y_property, value_property, x_raster_property,
+                    y_raster_property, x_scale, x_pre_scale_offset, x_post_scale_offset,
+                    y_scale, y_pre_scale_offset, y_post_scale_offset, value_scale,
+                    value_pre_scale_offset, value_post_scale_offset, max_value_jump,
+                    relative_value_jump, counts_path):
+    """Project IN.ply into a dense WxH image with TMRP (as the reference program ply2image).
+
+    Values are mapped as (raw + pre-scale-offset) * scale + post-scale-offset. PNG output
+    stores value * value-scale in fixed point (the scale is recorded in the file). Points
+    whose x, y or value is NaN or infinite are dropped with a warning; duplicate or
+    non-integer raster indices are an error.
+    """
+    from transpec3d.errors import TranspecError
+    from transpec3d.pipeline.project import PropertyNames, ScaleOffset, project_file
+
+    if disable_raster:
+        if method == "tmrp":
+            raise TranspecError("--disable-raster contradicts --method tmrp")
+        for option, value in zip(_RASTER_OPTIONS, (x_raster_property, y_raster_property)):
+            if value is not None:
+                raise TranspecError(f"--{option.replace('_', '-')} cannot be used together "
+                                    "with --disable-raster")
+        method = "simple"
+    names = PropertyNames(
+        x=x_property, y=y_property, value=value_property,
+        raster_x=x_raster_property or "raster_x", raster_y=y_raster_property or "raster_y",
+    )
+    result = project_file(
+        input_ply, output, width, height,
+        method=method or "tmrp",
+        raster_filter=raster_filter,
+        names=names,
+        x_map=ScaleOffset(x_scale, x_pre_scale_offset, x_post_scale_offset),
+        y_map=ScaleOffset(y_scale, y_pre_scale_offset, y_post_scale_offset),
+        value_map=ScaleOffset(value_scale, value_pre_scale_offset, value_post_scale_offset),
+        max_value_jump=max_value_jump,
+        relative_value_jump=relative_value_jump,
+        counts_path=counts_path,
+    )
+    if result.dropped_points:
+        click.echo(f"warning: {input_ply}: dropped {result.dropped_points} of "
+                   f"{result.points} points with a NaN or infinite x, y or value", err=True)
+    timings = ", ".join(f"{stage} {seconds * 1000:.0f} ms"
+                        for stage, seconds in result.timings.items())
+    click.echo(f"{result.output}: {width}x{height}, {100 * result.valid_fraction:.1f} % valid "
+               f"pixels from {result.points - result.dropped_points} points ({timings})")
+    if result.counts_output is not None:
+        click.echo(f"{result.counts_output}: candidate counts, at most "
+                   f"{result.max_candidates} per pixel")

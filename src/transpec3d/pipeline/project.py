@@ -1,0 +1,269 @@
+"""``transpec3d project``: a PLY point cloud to a dense image file (ply2image's job).
+
+Reads the chosen PLY properties, applies ply2image's scale and offsets
+``(raw + pre) * scale + post`` to x, y and the value, projects with TMRP (or the simple
+splat) and writes PFM, BBF, 16-bit PNG or NPY by the output's suffix. Only NumPy, numba
+and the chosen writer are imported (no OpenCV unless the output is PNG), so a projection
+starts quickly.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from transpec3d.errors import InputError, TranspecError
+
+OUTPUT_SUFFIXES = (".pfm", ".bbf", ".png", ".npy")
+METHODS = ("tmrp", "simple")
+
+
+@dataclass(frozen=True)
+class ScaleOffset:
+    """ply2image's value mapping ``(raw + pre_offset) * scale + post_offset``."""
+
+    scale: float = 1.0
+    pre_offset: float = 0.0
+    post_offset: float = 0.0
+
+    def apply(self, raw: np.ndarray) -> np.ndarray:
+        """Map raw property values (any numeric dtype) to float64."""
+        mapped = raw.astype(np.float64)
+        if self.pre_offset:
+            mapped += self.pre_offset
+        if self.scale != 1.0:
+            mapped *= self.scale
+        if self.post_offset:
+            mapped += self.post_offset
+        return mapped
+
+
+@dataclass(frozen=True)
+class PropertyNames:
+    """PLY vertex properties to read (ply2image's defaults)."""
+
+    x: str = "x"
+    y: str = "y"
+    value: str = "z"
+    raster_x: str = "raster_x"
+    raster_y: str = "raster_y"
+
+
+@dataclass(frozen=True)
+class ProjectionResult:
+    """What :func:`project_file` did.
+
+    Attributes
+    ----------
+    output : Path
+        The image written.
+    counts_output : Path or None
+        The per-pixel candidate counts written (TMRP only), if asked for.
+    shape : tuple of int
+        ``(H, W)``.
+    points : int
+        Points read.
+    dropped_points : int
+        Points dropped because x, y or the value was NaN or infinite.
+    valid_fraction : float
+        Fraction of output pixels with a value.
+    max_candidates : int
+        Most candidates kept in one pixel (TMRP; 0 for the simple projection).
+    timings : dict of str to float
+        Seconds spent reading, projecting and writing.
+    """
+
+    output: Path
+    counts_output: Path | None
+    shape: tuple[int, int]
+    points: int
+    dropped_points: int
+    valid_fraction: float
+    max_candidates: int
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def project_file(
+    input_path: str | os.PathLike,
+    output_path: str | os.PathLike,
+    width: int,
+    height: int,
+    *,
+    method: str = "tmrp",
+    raster_filter: str = "min",
+    names: PropertyNames = PropertyNames(),
+    x_map: ScaleOffset = ScaleOffset(),
+    y_map: ScaleOffset = ScaleOffset(),
+    value_map: ScaleOffset = ScaleOffset(),
+    max_value_jump: float | None = None,
+    relative_value_jump: float | None = None,
+    counts_path: str | os.PathLike | None = None,
+) -> ProjectionResult:
+    """Project a PLY point cloud into an image file.
+
+    Parameters
+    ----------
+    input_path : str or os.PathLike
+        PLY file with a ``vertex`` element.
+    output_path : str or os.PathLike
+        Image to write; the suffix picks the format: ``.pfm`` (float32, +inf invalid),
+        ``.bbf`` (float64, NaN invalid), ``.png`` (16-bit grey + alpha, fixed point with
+        ``value_map.scale`` as the scale, as ply2image) or ``.npy`` (float64, NaN invalid).
+    width, height : int
+        Output image size in pixels.
+    method : {'tmrp', 'simple'}
+        TMRP over the raster (needs the raster properties) or the bilinear splat.
+    raster_filter : {'min', 'max', 'none'}
+        TMRP's reference filter.
+    names : PropertyNames
+        Which PLY properties hold x, y, the value and the raster index.
+    x_map, y_map, value_map : ScaleOffset
+        Scale and offsets of x, y (to pixels) and the value.
+    max_value_jump, relative_value_jump : float, optional
+        TMRP's discontinuity options (see :func:`transpec3d.raster.tmrp.tmrp`).
+    counts_path : str or os.PathLike, optional
+        Also write the per-pixel candidate counts (TMRP) as ``.npy`` (int32) or ``.pfm``.
+
+    Returns
+    -------
+    ProjectionResult
+
+    Raises
+    ------
+    InputError
+        Unreadable or unsuitable input (naming the file), a missing property, bad raster
+        data, an unknown output suffix. Nothing is written then. Points with a NaN or
+        infinite x, y or value are dropped (counted in the result), not an error.
+    """
+    input_path = Path(input_path)
+    output_path = Path(output_path)
+    if output_path.suffix.lower() not in OUTPUT_SUFFIXES:
+        raise InputError(output_path, f"unknown output format; use one of "
+                                      f"{', '.join(OUTPUT_SUFFIXES)}")
+    if output_path.suffix.lower() == ".png" and not value_map.scale > 0:
+        raise TranspecError(
+            "PNG output stores the values in fixed point with the value scale, which must be "
+            f"> 0, got {value_map.scale}"
+        )
+    if counts_path is not None:
+        counts_path = Path(counts_path)
+        if counts_path.suffix.lower() not in (".npy", ".pfm"):
+            raise InputError(counts_path, "counts are written as .npy or .pfm")
+        if method != "tmrp":
+            raise TranspecError("candidate counts exist only for --method tmrp")
+    if method not in METHODS:
+        raise TranspecError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+    if width < 1 or height < 1:
+        raise TranspecError(f"output size must be positive, got {width}x{height}")
+
+    timings = {}
+    start = time.perf_counter()
+    columns = _read_columns(input_path, names, method)
+    x = x_map.apply(columns[names.x])
+    y = y_map.apply(columns[names.y])
+    values = value_map.apply(columns[names.value])
+    finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(values)
+    dropped = int(finite.size - np.count_nonzero(finite))
+    positions = np.stack([x[finite], y[finite]], axis=1)
+    values = values[finite]
+    timings["read"] = time.perf_counter() - start
+
+    start = time.perf_counter()
+    counts = None
+    try:
+        if method == "tmrp":
+            from transpec3d.raster.tmrp import tmrp
+
+            raster_index = np.stack(
+                [columns[names.raster_x][finite], columns[names.raster_y][finite]], axis=1
+            )
+            image, counts = tmrp(
+                positions, values, raster_index, (height, width), raster_filter,
+                max_value_jump=max_value_jump, relative_value_jump=relative_value_jump,
+                return_counts=True,
+            )
+        else:
+            from transpec3d.raster.splat import simple_projection
+
+            image = simple_projection(positions, values, (height, width))
+    except InputError:
+        raise
+    except TranspecError as error:
+        raise InputError(input_path, str(error)) from None
+    timings["project"] = time.perf_counter() - start
+
+    start = time.perf_counter()
+    _write_image(output_path, image, value_map.scale)
+    if counts_path is not None:
+        _write_counts(counts_path, counts)
+    timings["write"] = time.perf_counter() - start
+    return ProjectionResult(
+        output=output_path,
+        counts_output=counts_path,
+        shape=(height, width),
+        points=int(finite.size),
+        dropped_points=dropped,
+        valid_fraction=float(np.count_nonzero(~np.isnan(image)) / image.size),
+        max_candidates=int(counts.max()) if counts is not None and counts.size else 0,
+        timings=timings,
+    )
+
+
+def _read_columns(path: Path, names: PropertyNames, method: str) -> dict[str, np.ndarray]:
+    from transpec3d.io.ply import read_ply
+
+    # All properties at once (binary PLY is read whole anyway), so that a missing raster
+    # property gets its own message instead of the reader's generic one.
+    columns = read_ply(path)
+    wanted = [names.x, names.y, names.value]
+    for name in wanted:
+        if name not in columns:
+            raise InputError(path, f"no vertex property {name!r} (it has "
+                                   f"{', '.join(map(repr, columns)) or 'none'})")
+    if method == "tmrp":
+        for name in (names.raster_x, names.raster_y):
+            if name not in columns:
+                raise InputError(
+                    path,
+                    f"no raster property {name!r} for TMRP; name it with "
+                    "--x-raster-property/--y-raster-property, or project without the "
+                    "raster with --method simple",
+                )
+    return columns
+
+
+def _write_image(path: Path, image: np.ndarray, value_scale: float) -> None:
+    suffix = path.suffix.lower()
+    if suffix == ".pfm":
+        from transpec3d.io.pfm import write_pfm
+
+        write_pfm(path, image)
+    elif suffix == ".bbf":
+        from transpec3d.io.bbf import write_bbf
+
+        write_bbf(path, image)
+    elif suffix == ".png":
+        from transpec3d.io.png16 import write_png16
+
+        # The image already holds scaled values, as ply2image writes them; the file
+        # records the scale, so a reader gets back the value in its own unit.
+        write_png16(path, image / value_scale, value_scale, interlace=True)
+    else:
+        from transpec3d.io.npyio import write_npy
+
+        write_npy(path, image)
+
+
+def _write_counts(path: Path, counts: np.ndarray) -> None:
+    if path.suffix.lower() == ".npy":
+        from transpec3d.io.npyio import write_npy
+
+        write_npy(path, counts)
+    else:
+        from transpec3d.io.pfm import write_pfm
+
+        write_pfm(path, counts.astype(np.float32))
