@@ -104,10 +104,11 @@ def scan(surfaces, centre, extent, count, rng, *, sigma=SIGMA_MM,
 
 
 def cap_scan(centre, radius, count, rng, **noise):
-    """A ball at `centre` (in the sensor frame) scanned with about `count` points on it."""
-    visible = 0.73  # share of the rays that hit the ball below the grazing limit
-    return scan([Sphere(np.asarray(centre, float), radius)], np.asarray(centre, float),
-                radius * 1.02, count / visible, rng, **noise)
+    """A ball at `centre` (in the sensor frame) scanned with `count` points on it."""
+    visible = 0.68  # a little below the share of rays that hit the ball below the grazing limit
+    centre = np.asarray(centre, float)
+    points = scan([Sphere(centre, radius)], centre, radius * 1.02, count / visible, rng, **noise)
+    return points[np.sort(rng.choice(len(points), size=count, replace=False))]
 
 
 # --- a whole rig -----------------------------------------------------------------------------
@@ -211,7 +212,7 @@ class TrueRig:
         centre = apply_transform(self.T_wcs_to_gt, self.axis_point)
         return scan(surfaces, centre, 60.0, count, rng)
 
-    def scan_sphere_bar(self, centre_s, direction_s, rng, count=30000):
+    def scan_sphere_bar(self, centre_s, direction_s, rng, count=250000):
         """A sphere bar in sensor2's frame, as sensor2 measures it (lengths / scale)."""
         direction_s = np.asarray(direction_s, float) / np.linalg.norm(direction_s)
         half = BAR["distance_mm"] / 2 * direction_s

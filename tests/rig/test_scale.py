@@ -1,0 +1,51 @@
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from transpec3d.errors import TranspecError
+from transpec3d.rig.scale import fit_scale_model, fit_sphere_bar
+
+
+def _synthetic():
+    """tests/rig/synthetic_rig.py, loaded by path (importlib mode has no test packages)."""
+    if "synthetic_rig" not in sys.modules:
+        path = Path(__file__).resolve().parent / "synthetic_rig.py"
+        spec = importlib.util.spec_from_file_location("synthetic_rig", path)
+        sys.modules["synthetic_rig"] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules["synthetic_rig"])
+    return sys.modules["synthetic_rig"]
+
+
+def test_scale_factor_from_a_sphere_bar():
+    synthetic = _synthetic()
+    rig = synthetic.TrueRig(sensor2_scale=1.0005)
+    points = rig.scan_sphere_bar([10.0, 5.0, 470.0], [1.0, 0.1, 0.3], np.random.default_rng(2))
+    bar = fit_sphere_bar(points, synthetic.BAR["distance_mm"], synthetic.BAR["diameters_mm"],
+                         fit_threshold=0.1)
+    print(f"bar: scale {bar.scale:.7f} (true 1.0005), spacing error "
+          f"{1000 * bar.spacing_error:.1f} µm")
+    # About 2500 points per 15 mm sphere: each centre is good to ~2 µm, the distance to ~4.
+    assert bar.scale == pytest.approx(1.0005, abs=4e-5)
+    assert bar.spacing_error == pytest.approx(synthetic.BAR["distance_mm"] * (1 / 1.0005 - 1),
+                                              abs=0.004)
+    with pytest.raises(TranspecError, match="of the 2 bar spheres"):
+        fit_sphere_bar(points[points[:, 0] < 10.0], synthetic.BAR["distance_mm"],
+                       synthetic.BAR["diameters_mm"], fit_threshold=0.1)
+
+
+def test_scale_model_grows_with_the_poses():
+    positions = np.array([[0.0, 0, 400], [10, 5, 450], [-20, 0, 500], [5, -30, 550],
+                          [40, 20, 600], [-30, 25, 480]])
+    exact = 1.0 + 1e-6 * positions[:, 2] - 2e-7 * positions[:, 0] + 3e-7 * positions[:, 1]
+    model = fit_scale_model(positions, exact)
+    assert model.terms == ("1", "x", "y", "z") and model.rms < 1e-12
+    np.testing.assert_allclose(model.coefficients, [1.0, -2e-7, 3e-7, 1e-6], atol=1e-12)
+    np.testing.assert_allclose(model.predict([0.0, 0.0, 1000.0]), [1.001], atol=1e-12)
+    depth = fit_scale_model(positions[:3], 1.0 + 1e-6 * positions[:3, 2])
+    assert depth.terms == ("1", "z") and depth.rms < 1e-12
+    constant = fit_scale_model(positions[:2], [1.0002, 1.0004])
+    assert constant.terms == ("1",) and constant.coefficients[0] == pytest.approx(1.0003)
+    assert constant.rms == pytest.approx(1e-4)
