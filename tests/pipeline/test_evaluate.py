@@ -161,3 +161,13 @@ def test_evaluate_pair_and_readers(dataset, tmp_path):
         evaluate.evaluate_pair(gt_path, tmp_path / "rgb.npy")
     with pytest.raises(InputError, match="unknown disparity format"):
         evaluate.evaluate_pair(gt_path, tmp_path / "x.tif")
+
+
+def test_without_material_masks_only_the_all_region(tmp_path):
+    root = tmp_path / "ds"
+    write_random_dot_dataset(root, n_scenes=1, size=(84, 65), seed=7)
+    (layout.scene_dir(root, "scene_000") / "materials0.png").unlink()
+    folder = _write_predictions(root, tmp_path / "p", lambda s: _gt(root, s))
+    results = evaluate.evaluate_dataset(root, predictions=folder)
+    assert {r["region"] for r in results["groups"]} == {"all"}
+    assert results["out_dir"] == str(root / "evaluation" / "p_full")
