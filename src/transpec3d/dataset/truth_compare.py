@@ -1,0 +1,209 @@
+"""Compare a data set's ground truth with a simulator's analytic truth (``truth/`` folder).
+
+Used by ``transpec3d demo`` and by the acceptance benchmark. The figures:
+
+* **accuracy** — |GT - truth| on object pixels away from silhouettes (no other instance and
+  no truth gap within `band` px) that sensor1 saw;
+* **density** — the share of those pixels that have ground truth;
+* **leaks** — ground truth on metal/thin-film pixels and on the background, each away from
+  silhouettes (there should be none, unless background fill is on).
+
+"Sensor1 saw it" is decided independently of the annotation: each truth pixel is lifted to
+3D with the *true* rig, carried back into sensor1's raster and compared with sensor1's
+point at that raster position (and its 8 neighbours) in depth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from transpec3d.geometry.transform import apply_transform, invert_transform
+from transpec3d.rig.model import Rig
+
+#: Material codes that sensor1 cannot see (heat flows away / transmits at 10.6 µm).
+THERMALLY_INVISIBLE = (5, 6)
+BACKGROUND = 0
+
+
+@dataclass
+class TruthComparison:
+    """Pixel sets and error statistics of one scene (or pooled over scenes).
+
+    Attributes
+    ----------
+    errors : ndarray (M,)
+        |GT - truth| (px) on the scored pixels that have ground truth.
+    scored : int
+        Object pixels away from silhouettes that sensor1 saw (the density's denominator).
+    object_pixels : int
+        Thermally visible object pixels of the truth (any distance to silhouettes).
+    object_with_gt : int
+        Of those, how many have ground truth.
+    leaks_invisible, leaks_background : int
+        GT pixels on metal/thin film, and on the background, away from silhouettes.
+    """
+
+    errors: np.ndarray
+    scored: int
+    object_pixels: int
+    object_with_gt: int
+    leaks_invisible: int
+    leaks_background: int
+
+    @property
+    def density(self) -> float:
+        """Share of the scored pixels with ground truth."""
+        return len(self.errors) / self.scored if self.scored else float("nan")
+
+    def quantile(self, q: float) -> float:
+        """Quantile of the absolute error (px); NaN without scored pixels."""
+        return float(np.quantile(self.errors, q)) if len(self.errors) else float("nan")
+
+    @staticmethod
+    def pool(items: list[TruthComparison]) -> TruthComparison:
+        """Pool the pixels of several scenes."""
+        return TruthComparison(
+            np.concatenate([c.errors for c in items]) if items else np.zeros(0),
+            sum(c.scored for c in items), sum(c.object_pixels for c in items),
+            sum(c.object_with_gt for c in items), sum(c.leaks_invisible for c in items),
+            sum(c.leaks_background for c in items))
+
+
+def away_from_silhouettes(instances: np.ndarray, truth_valid: np.ndarray, band: int = 2) -> np.ndarray:
+    """Pixels whose (2·band+1)² neighbourhood holds one instance id and no truth gap."""
+    kernel = np.ones((2 * band + 1, 2 * band + 1), np.uint8)
+    ids = np.asarray(instances).astype(np.uint16)
+    same = cv2.erode(ids, kernel, borderType=cv2.BORDER_REPLICATE) == cv2.dilate(
+        ids, kernel, borderType=cv2.BORDER_REPLICATE)
+    valid = cv2.erode(truth_valid.astype(np.uint8), kernel, borderType=cv2.BORDER_REPLICATE) > 0
+    return same & valid
+
+
+def seen_by_sensor1(truth_disparity: np.ndarray, rig_truth: Rig, table_angle_deg: float,
+                    points_gt: np.ndarray, raster_index: np.ndarray, *,
+                    tolerance_mm: float = 1.0) -> np.ndarray:
+    """Which rectified-left truth pixels show a surface point that sensor1 measured.
+
+    Parameters
+    ----------
+    truth_disparity : ndarray (H, W)
+        Analytic left-view disparity (px), NaN where no surface.
+    rig_truth : Rig
+        The true rig, with ``sensor1`` (raster size and K of the gt frame).
+    table_angle_deg : float
+        Table angle of the scene's sensor2 images.
+    points_gt, raster_index : ndarray (N, 3), (N, 2)
+        sensor1's cloud (gt frame, mm) with raster indices.
+    tolerance_mm : float
+        Largest depth difference (gt z) to a sensor1 point at the same or a neighbouring
+        raster position.
+
+    Returns
+    -------
+    ndarray of bool (H, W)
+    """
+    calib = rig_truth.sensor2
+    height, width = truth_disparity.shape
+    rows, cols = np.nonzero(np.isfinite(truth_disparity))
+    d = truth_disparity[rows, cols].astype(np.float64)
+    z = calib.focal * calib.baseline / (d + calib.doffs)
+    P1 = np.asarray(calib.P1)
+    points_rect = np.column_stack([(cols - P1[0, 2]) * z / P1[0, 0],
+                                   (rows - P1[1, 2]) * z / P1[1, 1], z])
+    points = apply_transform(invert_transform(rig_truth.T_gt_to_s_rect(table_angle_deg)), points_rect)
+    K = np.asarray(rig_truth.sensor1.K)
+    raster_w, raster_h = rig_truth.sensor1.raster_size
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.rint(K[0, 0] * points[:, 0] / points[:, 2] + K[0, 2]).astype(np.int64)
+        v = np.rint(K[1, 1] * points[:, 1] / points[:, 2] + K[1, 2]).astype(np.int64)
+    depth_grid = np.full((raster_h + 2, raster_w + 2), np.nan)
+    rx, ry = np.asarray(raster_index[:, 0], np.int64), np.asarray(raster_index[:, 1], np.int64)
+    inside = (rx >= 0) & (rx < raster_w) & (ry >= 0) & (ry < raster_h)
+    depth_grid[ry[inside] + 1, rx[inside] + 1] = points_gt[inside, 2]
+    ok = (u >= 0) & (u < raster_w) & (v >= 0) & (v < raster_h) & (points[:, 2] > 0)
+    best = np.full(len(u), np.inf)
+    for dv in (-1, 0, 1):
+        for du in (-1, 0, 1):
+            ref = depth_grid[np.where(ok, v + 1 + dv, 0), np.where(ok, u + 1 + du, 0)]
+            diff = np.abs(ref - points[:, 2])
+            best = np.fmin(best, np.where(np.isfinite(diff), diff, np.inf))
+    seen = np.zeros((height, width), dtype=bool)
+    seen[rows, cols] = ok & (best <= tolerance_mm)
+    return seen
+
+
+def compare_scene(gt: np.ndarray, truth: np.ndarray, instances: np.ndarray,
+                  materials: np.ndarray, seen: np.ndarray, *, band: int = 2) -> TruthComparison:
+    """Compare one left-view ground-truth map with the analytic truth.
+
+    Parameters
+    ----------
+    gt, truth : ndarray (H, W)
+        Ground truth under test and analytic truth (px), NaN invalid.
+    instances : ndarray (H, W) int
+        Object instance per pixel, 0 background.
+    materials : ndarray (H, W) uint8
+        Material code per pixel (see ``transpec3d.dataset.layout.MATERIAL_CODES``).
+    seen : ndarray (H, W) bool
+        From :func:`seen_by_sensor1`.
+    band : int
+        Silhouette band (px).
+    """
+    truth_valid = np.isfinite(truth)
+    has_gt = np.isfinite(gt)
+    interior = away_from_silhouettes(instances, truth_valid, band)
+    visible = (instances > 0) & ~np.isin(materials, THERMALLY_INVISIBLE) & truth_valid
+    scored = interior & visible & seen
+    errors = np.abs(gt[scored & has_gt].astype(np.float64) - truth[scored & has_gt])
+    objects = visible & seen
+    background_interior = away_from_silhouettes(instances, np.ones_like(truth_valid), band) & (instances == 0)
+    invisible = interior & np.isin(materials, THERMALLY_INVISIBLE)
+    return TruthComparison(errors, int(scored.sum()), int(objects.sum()),
+                           int((objects & has_gt).sum()), int((invisible & has_gt).sum()),
+                           int((background_interior & has_gt).sum()))
+
+
+def rig_errors(estimate: Rig, truth: Rig, points_wcs: np.ndarray, table_angle_deg: float) -> dict:
+    """Calibration errors of a rig against the true one.
+
+    Besides the parameters (axis, Δα, the two wcs poses, focal length and baseline), the
+    end-to-end error that matters for ground truth: points of the measuring volume, scanned
+    by sensor1 at table angle 0, carried into sensor2's rectified images at
+    `table_angle_deg` by each rig and projected with its own P1/P2.
+
+    Returns
+    -------
+    dict
+        ``axis_direction_deg``, ``axis_offset_mm`` (distance of the true axis point from the
+        estimated axis line), ``delta_alpha_deg``, ``wcs_gt_mm``/``wcs_gt_deg``,
+        ``wcs_s_mm``/``wcs_s_deg``, ``focal_px``, ``baseline_mm``, and the largest image
+        errors over the points ``x_px``, ``y_px``, ``disparity_px``.
+    """
+    from transpec3d.geometry.transform import transform_difference
+    from transpec3d.stereo.disparity import project_to_rectified
+
+    direction = np.asarray(estimate.axis.direction) / np.linalg.norm(estimate.axis.direction)
+    true_direction = np.asarray(truth.axis.direction) / np.linalg.norm(truth.axis.direction)
+    offset = np.asarray(truth.axis.point) - np.asarray(estimate.axis.point)
+    errors = {
+        "axis_direction_deg": float(np.degrees(np.arccos(np.clip(direction @ true_direction, -1, 1)))),
+        "axis_offset_mm": float(np.linalg.norm(offset - (offset @ direction) * direction)),
+        "delta_alpha_deg": float(estimate.delta_alpha_deg - truth.delta_alpha_deg),
+    }
+    for name, T_est, T_true in (("wcs_gt", estimate.T_wcs_to_gt, truth.T_wcs_to_gt),
+                                ("wcs_s", estimate.T_wcs_to_s, truth.T_wcs_to_s)):
+        translation, rotation = transform_difference(T_est, T_true)
+        errors[f"{name}_mm"], errors[f"{name}_deg"] = translation, float(np.degrees(rotation))
+    errors["focal_px"] = estimate.sensor2.focal - truth.sensor2.focal
+    errors["baseline_mm"] = estimate.sensor2.baseline - truth.sensor2.baseline
+    points_gt = apply_transform(truth.T_wcs_to_gt, points_wcs)
+    projected = [project_to_rectified(apply_transform(rig.T_gt_to_s_rect(table_angle_deg), points_gt),
+                                      rig.sensor2) for rig in (estimate, truth)]
+    both = projected[0].valid & projected[1].valid
+    for key, field_name in (("x_px", "x_left"), ("y_px", "y"), ("disparity_px", "disparity")):
+        difference = getattr(projected[0], field_name)[both] - getattr(projected[1], field_name)[both]
+        errors[key] = float(np.max(np.abs(difference))) if both.any() else float("nan")
+    return errors

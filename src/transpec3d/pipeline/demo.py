@@ -1,0 +1,229 @@
+"""``transpec3d demo``: the whole measurement principle on the virtual rig, with known truth.
+
+1. **simulate** a small capture (calibration scans, scenes, ``truth/``);
+2. **calibrate** the rig from the calibration scans alone (not from the truth);
+3. **annotate** the scenes with the calibrated rig; **split** the data set;
+4. **compare** the ground truth with the simulator's analytic truth
+   (:mod:`transpec3d.dataset.truth_compare`) and the calibrated rig with the true one;
+5. **stereo**: run a classical matcher (OpenCV SGBM) on the rectified images and score it per
+   material against the truth — it fails on transparent objects, where the ground truth is
+   exact.
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from transpec3d.dataset.layout import image_name, read_calib_txt, read_manifest, scene_dir
+from transpec3d.dataset.truth_compare import (
+    TruthComparison,
+    away_from_silhouettes,
+    compare_scene,
+    rig_errors,
+    seen_by_sensor1,
+)
+from transpec3d.errors import TranspecError
+from transpec3d.io.image import read_image
+from transpec3d.io.pfm import read_pfm
+from transpec3d.io.ply import read_ply
+from transpec3d.io.yamlio import load_yaml
+
+MATERIAL_NAMES = {1: "diffuse", 2: "transparent", 3: "translucent", 4: "specular", 5: "metal",
+                  6: "thin_film"}
+BAD_THRESHOLD_PX = 2.0
+
+
+@dataclass
+class MaterialRow:
+    """Ground truth and a stereo matcher on the pixels of one material (away from silhouettes).
+
+    Attributes
+    ----------
+    pixels : int
+        Truth pixels of the material, pooled over scenes.
+    gt_density : float
+        Share of them with ground truth.
+    gt_median_px : float
+        Median |GT - truth| where the ground truth exists.
+    stereo_bad : float
+        Share where the matcher is off by more than 2 px or gives nothing.
+    stereo_missing : float
+        Share where the matcher gives nothing.
+    """
+
+    pixels: int = 0
+    gt_density: float = float("nan")
+    gt_median_px: float = float("nan")
+    stereo_bad: float = float("nan")
+    stereo_missing: float = float("nan")
+
+
+@dataclass
+class DemoResult:
+    """What :func:`run_demo` measured and where it wrote."""
+
+    out: Path
+    capture: Path
+    rig: Path
+    dataset: Path
+    scenes: list = field(default_factory=list)
+    seconds: dict = field(default_factory=dict)
+    calibration: dict = field(default_factory=dict)
+    truth: TruthComparison | None = None
+    materials: dict = field(default_factory=dict)
+    split: object = None
+    stereo_method: str = ""
+
+
+def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: float = 0.5,
+             seed: int = 0, workers: int | None = None, progress=None) -> DemoResult:
+    """Simulate, calibrate, annotate, split and check against the truth.
+
+    Parameters
+    ----------
+    out_dir : path
+        Output folder: ``capture/``, ``rig.yaml``, ``dataset/``. A capture or data set an
+        earlier demo left there is replaced.
+    scenes, lightings : int
+        Size of the simulated capture.
+    scale : float
+        Image size scale of the simulation (1.0 = the paper's sensors).
+    seed : int
+        Simulation seed.
+    workers : int, optional
+        Annotation worker processes.
+    progress : callable, optional
+        Called with a short message before each stage.
+
+    Returns
+    -------
+    DemoResult
+    """
+    say = progress or (lambda message: None)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    result = DemoResult(out=out, capture=out / "capture", rig=out / "rig.yaml",
+                        dataset=out / "dataset")
+    _clear_previous(result.capture, "capture.yaml")
+    _clear_previous(result.dataset, "dataset.json")
+
+    clock = time.perf_counter()
+    say(f"simulating {scenes} scenes x {lightings} lightings at scale {scale}")
+    from transpec3d.pipeline.simulate import simulate_capture
+    simulate_capture(result.capture, scenes=scenes, lightings=lightings, seed=seed, scale=scale)
+    result.seconds["simulate"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    say("calibrating the rig from the calibration scans")
+    from transpec3d.pipeline.calibrate import calibrate_capture
+    calibration = calibrate_capture(result.capture, out=result.rig)
+    result.seconds["calibrate"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    say("annotating with the calibrated rig")
+    from transpec3d.pipeline.annotate import annotate_capture
+    background = None
+    if load_yaml(result.capture / "capture.yaml").get("background") in (None, "none"):
+        background = "auto"
+    annotate_capture(result.capture, result.rig, result.dataset, workers=workers,
+                     class_masks=result.capture / "truth" / "scenes", background=background)
+    result.seconds["annotate"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    from transpec3d.pipeline.split import split_dataset
+    result.split = split_dataset(result.dataset)
+    result.seconds["split"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    say("comparing with the simulator's truth")
+    from transpec3d.rig.rigfile import load_rig
+    rig_truth = load_rig(result.capture / "truth" / "rig.yaml")
+    manifest = read_manifest(result.dataset)
+    result.scenes = [entry.id for entry in manifest.scenes]
+    angle = manifest.scenes[0].table_angle_deg
+    result.calibration = rig_errors(calibration.rig, rig_truth, _volume_points(result.capture), angle)
+    comparisons, per_scene = [], []
+    for entry in manifest.scenes:
+        comparison, truth_maps = _compare_with_truth(result, entry, rig_truth)
+        comparisons.append(comparison)
+        per_scene.append((entry, truth_maps))
+    result.truth = TruthComparison.pool(comparisons)
+    result.seconds["compare"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    say("running OpenCV SGBM on the rectified images")
+    result.stereo_method = "OpenCV StereoSGBM"
+    result.materials = _material_rows(result, per_scene)
+    result.seconds["stereo"] = time.perf_counter() - clock
+    return result
+
+
+def _clear_previous(folder: Path, marker: str) -> None:
+    """Remove an earlier demo's output folder (only when it holds the expected marker file)."""
+    if folder.exists():
+        if not (folder / marker).is_file():
+            raise TranspecError(f"{folder} exists and is not a demo {marker.split('.')[0]}; "
+                                "choose another --out")
+        shutil.rmtree(folder)
+
+
+def _volume_points(capture: Path) -> np.ndarray:
+    """A 5×5×5 grid over the measuring volume of capture.yaml (±60 mm without one)."""
+    volume = load_yaml(capture / "capture.yaml").get("measuring_volume_wcs") or {}
+    low = np.asarray(volume.get("min", [-60.0] * 3), dtype=float)
+    high = np.asarray(volume.get("max", [60.0] * 3), dtype=float)
+    axes = [np.linspace(a, b, 5) for a, b in zip(low, high, strict=True)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def _compare_with_truth(result: DemoResult, entry, rig_truth):
+    truth_dir = result.capture / "truth" / "scenes" / entry.id
+    truth = read_pfm(truth_dir / "disp0.pfm")
+    instances = read_image(truth_dir / "instances.png")
+    materials = read_image(truth_dir / "materials.png")
+    cloud = read_ply(result.capture / "scenes" / entry.id / "sensor1.ply",
+                     properties=["x", "y", "z", "raster_x", "raster_y"])
+    points = np.column_stack([cloud["x"], cloud["y"], cloud["z"]])
+    raster = np.column_stack([cloud["raster_x"], cloud["raster_y"]])
+    seen = seen_by_sensor1(truth, rig_truth, entry.table_angle_deg, points, raster)
+    gt = read_pfm(scene_dir(result.dataset, entry.id) / "disp0GT.pfm")
+    return compare_scene(gt, truth, instances, materials, seen), (truth, instances, materials, gt)
+
+
+def _material_rows(result: DemoResult, per_scene) -> dict:
+    from transpec3d.stereo.matching import compute_disparity, search_range
+
+    pooled: dict[int, dict[str, list]] = {}
+    for entry, (truth, instances, materials, gt) in per_scene:
+        folder = scene_dir(result.dataset, entry.id)
+        lighting = entry.lightings[0]
+        left = read_image(folder / image_name(0, lighting))
+        right = read_image(folder / image_name(1, lighting))
+        low, count = search_range(read_calib_txt(folder / "calib.txt"))
+        stereo = compute_disparity(left, right, "sgbm", low, count)
+        interior = away_from_silhouettes(instances, np.isfinite(truth))
+        for code in MATERIAL_NAMES:
+            mask = interior & (materials == code) & (instances > 0)
+            if not mask.any():
+                continue
+            row = pooled.setdefault(code, {"gt": [], "has_gt": [], "stereo": []})
+            row["has_gt"].append(np.isfinite(gt[mask]))
+            row["gt"].append(np.abs(gt[mask] - truth[mask]))
+            row["stereo"].append(stereo[mask] - truth[mask])
+    rows = {}
+    for code, values in sorted(pooled.items()):
+        has_gt = np.concatenate(values["has_gt"])
+        gt_errors = np.concatenate(values["gt"])[has_gt]
+        stereo = np.concatenate(values["stereo"])
+        missing = ~np.isfinite(stereo)
+        rows[MATERIAL_NAMES[code]] = MaterialRow(
+            pixels=int(len(has_gt)), gt_density=float(has_gt.mean()),
+            gt_median_px=float(np.median(gt_errors)) if len(gt_errors) else float("nan"),
+            stereo_bad=float((missing | (np.abs(np.where(missing, 0, stereo)) > BAD_THRESHOLD_PX)).mean()),
+            stereo_missing=float(missing.mean()))
+    return rows
