@@ -98,7 +98,7 @@ def rig_from_dict(data: dict[str, Any]) -> Rig:
         P1=_matrix(section, "P1", (3, 4), "sensor2"),
         P2=_matrix(section, "P2", (3, 4), "sensor2"),
         Q=_matrix(section, "Q", (4, 4), "sensor2"),
-        flags=int(section.get("flags", 0)),
+        flags=_integer(section, "flags", "sensor2", default=0),
         alpha=_number(section, "alpha", "sensor2", default=0.0),
     )
     axis_section = _section(data, "axis")
@@ -118,7 +118,7 @@ def rig_from_dict(data: dict[str, Any]) -> Rig:
         steps_per_degree=None if steps is None else _number(data, "steps_per_degree"),
         sensor1=_reference_sensor(data["sensor1"]) if data.get("sensor1") else None,
         camera3=_mono_camera(data["camera3"]) if data.get("camera3") else None,
-        residuals=dict(data.get("residuals") or {}),
+        residuals=dict(_as_mapping(data.get("residuals") or {}, "residuals")),
     )
 
 
@@ -189,6 +189,13 @@ def _size(data: dict, key: str, parent: str) -> tuple[int, int]:
             or not all(isinstance(v, int) and v >= 2 for v in value)):
         raise TranspecError(f"{name}: expected [W, H] as two integers >= 2, got {value!r}")
     return int(value[0]), int(value[1])
+
+
+def _integer(data: dict, key: str, parent: str, default: int) -> int:
+    value = data.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TranspecError(f"{_dotted(key, parent)}: expected an integer, got {value!r}")
+    return value
 
 
 def _number(data: dict, key: str, parent: str = "", default: float | None = None) -> float:

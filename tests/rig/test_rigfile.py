@@ -1,0 +1,117 @@
+import numpy as np
+import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from transpec3d.errors import InputError
+from transpec3d.geometry.transform import make_transform, rotation_about_axis
+from transpec3d.rig.model import MonoCamera, ReferenceSensor, Rig, TurningAxis
+from transpec3d.rig.rigfile import load_rig, rig_to_dict, save_rig
+from transpec3d.stereo.calibration import rectify_calibration
+
+
+def _rig() -> Rig:
+    K = np.array([[2400.123456789, 0.0, 808.5], [0.0, 2400.987654321, 620.25], [0.0, 0.0, 1.0]])
+    stereo = rectify_calibration(K, [-0.05, 0.02, 1e-4, -2e-4, 0.001], K * [[1.01], [1.01], [1]],
+                                 [-0.04, 0.01, 0.0, 0.0, 0.0],
+                                 rotation_about_axis([0.1, 1.0, 0.0], -0.21), [-127.0, 0.5, 13.0],
+                                 (1616, 1240), (1680, 1304))
+    direction = np.array([0.004, 1.0, -0.012]) / np.linalg.norm([0.004, 1.0, -0.012])
+    return Rig(
+        sensor2=stereo, axis=TurningAxis(np.array([4.0808, 22.5979, 44.7514]), direction),
+        delta_alpha_deg=31.400731000653384, specimen_angle_deg=31.4,
+        T_wcs_to_gt=make_transform(rotation_about_axis([1, 2, 3], 3.0), [0.1, -0.2, 520.0006]),
+        T_wcs_to_s=make_transform(rotation_about_axis([0, 1, 0.3], -2.6), [-23.992, 0.462, 484.7]),
+        scale_factor=1.000408613895898, steps_per_degree=99.99767,
+        sensor1=ReferenceSensor((696, 534), np.array([[900.0, 0, 348], [0, 900.0, 267], [0, 0, 1]]),
+                                0.02),
+        camera3=MonoCamera(K, np.zeros(5), (1616, 1240),
+                           make_transform(rotation_about_axis([0, 1, 0], 0.1), [40.0, 0, 0])),
+        residuals={"axis": {"scans": 18, "circle_rms_mm": 0.00061, "balls": {"count": 18}},
+                   "wcs_sensor1": {"planes": [{"std_mm": 0.0198}],
+                                   "centre_distance_errors_mm": {"s0-s1": -0.0003}}},
+    )
+
+
+def test_rig_file_round_trips_exactly(tmp_path):
+    rig = _rig()
+    path = tmp_path / "rig.yaml"
+    save_rig(path, rig)
+    loaded = load_rig(path)
+    original, again = rig_to_dict(rig), rig_to_dict(loaded)
+    assert _plain(original) == _plain(again)  # every float bit for bit
+    np.testing.assert_array_equal(loaded.T_gt_to_s(12.5), rig.T_gt_to_s(12.5))
+    save_rig(tmp_path / "again.yaml", loaded)
+    assert (tmp_path / "again.yaml").read_text() == path.read_text()
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    return value
+
+
+def _corrupt(tmp_path, edit):
+    data = _plain(rig_to_dict(_rig()))
+    edit(data)
+    path = tmp_path / "rig.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda d: d["sensor2"]["R"][0].__setitem__(0, 1.5), "sensor2.R: rotation is not orthonormal"),
+    (lambda d: d["T_wcs_to_gt"][3].__setitem__(3, 2.0), "T_wcs_to_gt: last row"),
+    (lambda d: d.pop("axis"), "axis: missing"),
+    (lambda d: d["axis"].__setitem__("direction", [0.0, 2.0, 0.0]), "axis.direction: must be a unit"),
+    (lambda d: d["sensor2"].__setitem__("K1", [[1.0, 2.0]]), "sensor2.K1: expected shape"),
+    (lambda d: d.__setitem__("format_version", 7), "format_version"),
+    (lambda d: d.__setitem__("delta_alpha_deg", "thirty"), "delta_alpha_deg: expected a finite"),
+    (lambda d: d["camera3"].__setitem__("size", [1616]), "camera3.size"),
+])
+def test_corrupted_rig_file_names_the_file_and_key(tmp_path, edit, message):
+    path = _corrupt(tmp_path, edit)
+    with pytest.raises(InputError, match=message) as error:
+        load_rig(path)
+    assert str(path) in str(error.value)
+
+
+def test_truncated_or_garbled_rig_file(tmp_path):
+    path = tmp_path / "rig.yaml"
+    save_rig(path, _rig())
+    text = path.read_text()
+    path.write_text(text[: len(text) // 3])
+    with pytest.raises(InputError, match=str(path)):
+        load_rig(path)
+    path.write_text("sensor2: [unclosed\n")
+    with pytest.raises(InputError, match="YAML syntax error"):
+        load_rig(path)
+
+
+@settings(max_examples=30, deadline=None)
+@given(position=st.integers(0, 10**6), byte=st.sampled_from(list(b"-.e9x:[]{} \n")))
+def test_any_single_character_damage_loads_or_fails_as_input_error(tmp_path_factory, position,
+                                                                   byte):
+    path = tmp_path_factory.mktemp("rig") / "rig.yaml"
+    save_rig(path, _rig())
+    data = bytearray(path.read_bytes())
+    data[position % len(data)] = byte
+    path.write_bytes(bytes(data))
+    try:
+        load_rig(path)
+    except InputError as error:
+        assert str(path) in str(error)
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda d: d.__setitem__("residuals", "none"), "residuals: expected a mapping"),
+    (lambda d: d["sensor2"].__setitem__("flags", "zero"), "sensor2.flags: expected an integer"),
+])
+def test_wrongly_typed_optional_sections(tmp_path, edit, message):
+    with pytest.raises(InputError, match=message):
+        load_rig(_corrupt(tmp_path, edit))
