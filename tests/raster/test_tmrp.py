@@ -1,0 +1,301 @@
+"""TMRP against the reference program's output, hand-computed cells and analytic fields."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from transpec3d.errors import TranspecError
+from transpec3d.io.bbf import read_bbf
+from transpec3d.io.ply import read_ply
+from transpec3d.raster.tmrp import tmrp
+
+CONFORMANCE = Path(__file__).resolve().parents[2] / ".." / "shared" / "conformance" / "tmrp"
+CONFORMANCE_SHAPE = (120, 150)
+
+
+def conformance_cloud():
+    columns = read_ply(CONFORMANCE / "cloud.ply")
+    positions = np.stack([columns["x"], columns["y"]], axis=1)
+    raster_index = np.stack([columns["raster_x"], columns["raster_y"]], axis=1)
+    return positions, columns["z"], raster_index
+
+
+def on_some_triangle_edge(pixel, positions, raster_index):
+    """Does the pixel centre lie exactly on a segment between raster neighbours?
+
+    Those are the pixels where the reference's Heron areas can cancel to NaN.
+    """
+    px, py = pixel
+    lookup = {tuple(index): position for index, position in zip(raster_index.tolist(), positions)}
+    for (rx, ry), a in lookup.items():
+        for dx, dy in ((1, 0), (0, 1), (1, 1), (-1, 1)):
+            b = lookup.get((rx + dx, ry + dy))
+            if b is None:
+                continue
+            cross = (b[0] - a[0]) * (py - a[1]) - (b[1] - a[1]) * (px - a[0])
+            inside = min(a[0], b[0]) <= px <= max(a[0], b[0]) and min(a[1], b[1]) <= py <= max(
+                a[1], b[1])
+            if cross == 0.0 and inside:
+                return True
+    return False
+
+
+@pytest.mark.parametrize("raster_filter", ["min", "max", "none"])
+def test_conformance_with_reference_program(raster_filter):
+    positions, values, raster_index = conformance_cloud()
+    reference = read_bbf(CONFORMANCE / f"tmrp_{raster_filter}.bbf")
+    image = tmrp(positions, values, raster_index, CONFORMANCE_SHAPE, raster_filter)
+
+    ours_valid = ~np.isnan(image)
+    reference_valid = ~np.isnan(reference)
+    # Only the reference's Heron cancellation may leave a pixel NaN that we fill.
+    heron_pixels = np.argwhere(ours_valid & ~reference_valid)
+    assert not np.any(reference_valid & ~ours_valid)
+    for row, column in heron_pixels:
+        assert on_some_triangle_edge((column, row), positions, raster_index)
+    print(f"{raster_filter}: {len(heron_pixels)} pixel(s) NaN in the reference by Heron "
+          f"cancellation; {int(reference_valid.sum())} valid pixels compared")
+    both = ours_valid & reference_valid
+    assert np.max(np.abs(image[both] - reference[both])) <= 1e-6
+
+
+def square_cell(values=(10.0, 12.0, 14.0, 16.0), missing=None):
+    """A 2x2 raster onto pixels (0,0), (2,0), (0,2), (2,2): TL, TR, BL, BR."""
+    positions = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 2.0], [2.0, 2.0]])
+    raster = np.array([[0, 0], [1, 0], [0, 1], [1, 1]])
+    values = np.asarray(values, dtype=float)
+    keep = np.array([i != missing for i in range(4)])
+    return positions[keep], values[keep], raster[keep]
+
+
+def test_full_cell_uses_both_diagonals():
+    # Values of the linear field 10 + x + 2y at the corners.
+    positions, values, raster = square_cell((10.0, 12.0, 14.0, 16.0))
+    image, counts = tmrp(positions, values, raster, (3, 3), "none", return_counts=True)
+    y, x = np.mgrid[0:3, 0:3]
+    np.testing.assert_allclose(image, 10 + x + 2 * y, rtol=0, atol=1e-12)
+    # Candidates: [x+y<=2] (TL,TR,BL) + [x+y>=2] (TR,BL,BR) + [y>=x] (BL,BR,TL) + [y<=x].
+    expected = (x + y <= 2).astype(int) + (x + y >= 2) + (y >= x) + (y <= x)
+    np.testing.assert_array_equal(counts, expected)
+    assert counts.dtype == np.int32
+
+
+@pytest.mark.parametrize("missing", [0, 1, 2, 3])
+def test_three_corners_form_one_triangle(missing):
+    positions, values, raster = square_cell((10.0, 12.0, 14.0, 16.0), missing=missing)
+    image, counts = tmrp(positions, values, raster, (3, 3), "min", return_counts=True)
+    y, x = np.mgrid[0:3, 0:3]
+    inside = {0: x + y >= 2, 1: y >= x, 2: y <= x, 3: x + y <= 2}[missing]
+    np.testing.assert_array_equal(counts, inside.astype(int))
+    np.testing.assert_allclose(image[inside], (10 + x + 2 * y)[inside], rtol=0, atol=1e-12)
+    assert np.all(np.isnan(image[~inside]))
+
+
+def test_pixel_on_an_edge_takes_the_edge_interpolation():
+    # Pixel (1, 0) lies on the edge TL-TR of the single triangle (TL, TR, BL).
+    positions, values, raster = square_cell((4.0, 8.0, 1.0, 0.0), missing=3)
+    image = tmrp(positions, values, raster, (3, 3), "none")
+    assert image[0, 1] == pytest.approx(6.0, abs=1e-12)
+    assert image[1, 1] == pytest.approx((4.0 * 0 + 8.0 * 0.5 + 1.0 * 0.5), abs=1e-12)
+
+
+def test_single_candidate_keeps_its_value_exactly():
+    positions = np.array([[0.3, 0.1], [3.7, 0.4], [0.2, 2.9]])
+    values = np.array([1 / 3, np.pi, np.e])
+    raster = np.array([[0, 0], [1, 0], [0, 1]])
+    image, counts = tmrp(positions, values, raster, (4, 4), "none", return_counts=True)
+    # Pixel (1, 1): barycentric weights from twice the sub-triangle areas, by hand.
+    p = np.array([1.0, 1.0])
+
+    def twice_area(a, b, c):
+        return abs((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
+
+    areas = [twice_area(p, positions[1], positions[2]), twice_area(p, positions[2], positions[0]),
+             twice_area(p, positions[0], positions[1])]
+    candidate = np.dot(values, np.array(areas) / sum(areas))
+    assert counts[1, 1] == 1
+    assert image[1, 1] == pytest.approx(candidate, rel=1e-15)
+    single = counts == 1
+    assert np.all(np.isfinite(image[single]))
+
+
+def test_vertex_pixel_returns_the_point_value_bit_exactly():
+    positions = np.array([[1.0, 1.0], [3.5, 1.0], [1.0, 3.5]])
+    values = np.array([0.1 + 0.2, 5.0, 7.0])
+    image = tmrp(positions, values, np.array([[0, 0], [1, 0], [0, 1]]), (5, 5), "min")
+    assert image[1, 1] == values[0]
+
+
+def test_zero_width_clamped_box_skips_the_triangle():
+    # x spans [-2, 0]: floor(min) clamps to 0 == ceil(max), so the reference skips the
+    # triangles although pixel column 0 lies on their edges.
+    positions = np.array([[-2.0, 0.0], [0.0, 0.0], [-2.0, 2.0], [0.0, 2.0]])
+    image = tmrp(positions, np.ones(4), np.array([[0, 0], [1, 0], [0, 1], [1, 1]]), (3, 3))
+    assert np.all(np.isnan(image))
+
+
+def two_overlapping_surfaces():
+    """Raster columns 0-1 (value 5) and 3-4 (value 9) seen on the same 3x3 pixels.
+
+    Column 2 is missing, so no cell joins the two surfaces; every pixel gets candidates
+    whose raster indices are 3 apart.
+    """
+    square = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 2.0], [2.0, 2.0]])
+    near = np.array([[0, 0], [1, 0], [0, 1], [1, 1]])
+    positions = np.concatenate([square, square])
+    raster = np.concatenate([near, near + [3, 0]])
+    values = np.array([5.0] * 4 + [9.0] * 4)
+    return positions, values, raster
+
+
+@pytest.mark.parametrize("raster_filter, expected", [("min", 5.0), ("max", 9.0), ("none", 7.0)])
+def test_reference_filter_separates_surfaces(raster_filter, expected):
+    positions, values, raster = two_overlapping_surfaces()
+    image, counts = tmrp(positions, values, raster, (3, 3), raster_filter, return_counts=True)
+    np.testing.assert_allclose(image, expected, rtol=0, atol=1e-12)
+    y, x = np.mgrid[0:3, 0:3]
+    one_surface = (x + y <= 2).astype(int) + (x + y >= 2) + (y >= x) + (y <= x)
+    factor = 2 if raster_filter == "none" else 1
+    np.testing.assert_array_equal(counts, factor * one_surface)
+
+
+def test_filter_keeps_raster_neighbours_of_the_reference():
+    # A 3x2 raster: the max value sits at raster (2, 0); a candidate from the vertex at
+    # raster (0, 1) is 2 columns away and must go, those of (1, *) and (2, *) stay.
+    positions = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [0.0, 1.0], [1.0, 1.0], [2.0, 1.0]])
+    # Fold the raster: column 2 lands back on the pixels of column 0.
+    positions[[2, 5], 0] = 0.0
+    raster = np.array([[0, 0], [1, 0], [2, 0], [0, 1], [1, 1], [2, 1]])
+    values = np.array([1.0, 2.0, 3.0, 1.0, 2.0, 3.0])
+    image, counts = tmrp(positions, values, raster, (2, 2), "max", return_counts=True)
+    unfiltered, all_counts = tmrp(positions, values, raster, (2, 2), "none", return_counts=True)
+    assert np.all(counts <= all_counts)
+    assert counts[0, 0] < all_counts[0, 0]
+    assert image[0, 0] > unfiltered[0, 0]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    raster_width=st.integers(2, 7),
+    raster_height=st.integers(2, 7),
+    spacing=st.floats(1.3, 4.0),
+    angle=st.floats(-np.pi, np.pi),
+    shear=st.floats(-0.4, 0.4),
+    coefficients=st.tuples(st.floats(-50, 50), st.floats(-3, 3), st.floats(-3, 3)),
+    raster_filter=st.sampled_from(["min", "max", "none"]),
+)
+def test_affine_raster_reproduces_a_linear_field(raster_width, raster_height, spacing, angle,
+                                                 shear, coefficients, raster_filter):
+    rx, ry = np.meshgrid(np.arange(raster_width), np.arange(raster_height))
+    raster = np.stack([rx.ravel(), ry.ravel()], axis=1)
+    rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    linear = spacing * rotation @ np.array([[1.0, shear], [0.0, 1.0]])
+    extent = np.abs(linear) @ [raster_width, raster_height]
+    offset = extent + 1.5
+    positions = raster @ linear.T + offset
+    a, b, c = coefficients
+    values = a + b * positions[:, 0] + c * positions[:, 1]
+    shape = (int(2 * extent[1] + 4), int(2 * extent[0] + 4))
+    image = tmrp(positions, values, raster, shape, raster_filter)
+
+    y, x = np.mgrid[0:shape[0], 0:shape[1]]
+    valid = ~np.isnan(image)
+    expected = a + b * x + c * y
+    assert np.max(np.abs(image[valid] - expected[valid]), initial=0.0) <= 1e-9 * (1 + abs(a))
+    # Every pixel strictly inside the parallelogram of the raster is covered.
+    uv = np.linalg.solve(linear, np.stack([x.ravel() - offset[0], y.ravel() - offset[1]]))
+    margin = 1e-9
+    inside = ((uv[0] > margin) & (uv[0] < raster_width - 1 - margin)
+              & (uv[1] > margin) & (uv[1] < raster_height - 1 - margin)).reshape(shape)
+    assert np.all(valid[inside])
+
+
+def step_surface():
+    """A 4x2 raster on pixels 0, 2, 4, 6: values 10, 10 | 100, 100 (a depth step)."""
+    rx, ry = np.meshgrid(np.arange(4), np.arange(2))
+    raster = np.stack([rx.ravel(), ry.ravel()], axis=1)
+    positions = 2.0 * raster.astype(float)
+    values = np.where(raster[:, 0] < 2, 10.0, 100.0)
+    return positions, values, raster
+
+
+def test_value_jump_options_cut_the_rubber_sheet():
+    positions, values, raster = step_surface()
+    joined = tmrp(positions, values, raster, (3, 7), "none")
+    assert np.all(np.isfinite(joined[:, 3]))  # bridged between columns 2 and 4
+    for options in ({"max_value_jump": 50.0}, {"relative_value_jump": 2.0}):
+        cut = tmrp(positions, values, raster, (3, 7), "none", **options)
+        assert np.all(np.isnan(cut[:, 3]))
+        np.testing.assert_array_equal(cut[:, :3], 10.0)
+        np.testing.assert_array_equal(cut[:, 4:], 100.0)
+    # A threshold above the step changes nothing.
+    same = tmrp(positions, values, raster, (3, 7), "none", max_value_jump=1000.0)
+    np.testing.assert_array_equal(same, joined)
+
+
+def test_value_jump_must_be_positive():
+    positions, values, raster = step_surface()
+    with pytest.raises(TranspecError, match="positive"):
+        tmrp(positions, values, raster, (3, 7), max_value_jump=0.0)
+
+
+def test_duplicate_raster_indices_are_reported_with_count_and_example():
+    positions, values, raster = square_cell()
+    raster = np.concatenate([raster, [[1, 0], [1, 1]]])
+    positions = np.concatenate([positions, [[5.0, 5.0], [6.0, 6.0]]])
+    values = np.concatenate([values, [1.0, 2.0]])
+    with pytest.raises(TranspecError, match=r"2 point\(s\) reuse .*point 4 at raster index 1x0"):
+        tmrp(positions, values, raster, (8, 8))
+
+
+@pytest.mark.parametrize("raster", [[[0, 0], [1, 0], [2, 0]], [[0, 0], [0, 1], [0, 2]]])
+def test_raster_smaller_than_2x2_is_refused(raster):
+    with pytest.raises(TranspecError, match="at least 2 raster columns and 2 rows"):
+        tmrp(np.zeros((3, 2)), np.zeros(3), np.array(raster), (4, 4))
+
+
+def test_empty_cloud_is_refused():
+    with pytest.raises(TranspecError, match="at least 2 raster columns"):
+        tmrp(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2), dtype=int), (4, 4))
+
+
+def test_integer_valued_float_raster_is_accepted_and_fractions_are_refused():
+    positions, values, raster = square_cell()
+    as_float = tmrp(positions, values, raster.astype(float), (3, 3))
+    np.testing.assert_array_equal(as_float, tmrp(positions, values, raster, (3, 3)))
+    fractional = raster.astype(float)
+    fractional[2, 1] = 0.5
+    with pytest.raises(TranspecError, match=r"1 non-integer value\(s\) \(first: point 2"):
+        tmrp(positions, values, fractional, (3, 3))
+
+
+@pytest.mark.parametrize("what", ["positions", "values"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_non_finite_input_is_refused(what, bad):
+    positions, values, raster = square_cell()
+    if what == "positions":
+        positions[1, 0] = bad
+    else:
+        values[3] = bad
+    with pytest.raises(TranspecError, match=f"NaN or infinite {what}"):
+        tmrp(positions, values, raster, (3, 3))
+
+
+def test_bad_arguments_are_refused():
+    positions, values, raster = square_cell()
+    with pytest.raises(TranspecError, match="unknown raster filter"):
+        tmrp(positions, values, raster, (3, 3), "median")
+    with pytest.raises(TranspecError, match="shape"):
+        tmrp(positions, values, raster, (0, 3))
+    with pytest.raises(TranspecError, match="raster index must have shape"):
+        tmrp(positions, values, raster[:3], (3, 3))
+
+
+def test_sparse_raster_is_refused_before_allocating():
+    positions, values, raster = square_cell()
+    raster = raster * 30000
+    with pytest.raises(TranspecError, match="raster indices span"):
+        tmrp(positions, values, raster, (3, 3))
