@@ -1,0 +1,272 @@
+"""Sensor2's rendered images: shading against hand-computed radiance, the sensor model, and
+the acceptance that a classical matcher works on diffuse surfaces and fails on glass."""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from transpec3d.geometry.transform import invert_transform, make_transform, rotation_about_axis
+from transpec3d.sim import scene as S
+from transpec3d.sim._render_kernel import ENVIRONMENT_RADIANCE, TEXTURE_CONTRAST
+from transpec3d.sim.config import build_true_rig, default_sim_config
+from transpec3d.sim.generator import single_kind_scene
+from transpec3d.sim.lighting import fresnel_dielectric
+from transpec3d.sim.render import (EXPOSURE_DN, emitter_positions, expose, raw_camera_directions,
+                                   render_camera3, render_radiance_images, render_stereo_raw,
+                                   scaled_camera)
+from transpec3d.sim.texture import solid_texture
+from transpec3d.sim.trace import camera_rays, cast_rays, pack_objects, pack_scene
+from transpec3d.stereo.matching import compute_disparity
+
+PAPER = S.Material("paper", "diffuse", albedo=0.7, texture_seed=4, texture_scale_mm=3.0)
+SIZE = (40, 30)
+K_SMALL = np.array([[60.0, 0.0, 19.5], [0.0, 60.0, 14.5], [0.0, 0.0, 1.0]])
+AMBIENT = 0.2
+
+
+@pytest.fixture(scope="module")
+def config():
+    return default_sim_config()
+
+
+@pytest.fixture(scope="module")
+def rig(config):
+    return build_true_rig(config, 0.5)
+
+
+def wall(z=300.0):
+    """Diffuse plane z = `z` facing a camera at the origin looking along +z."""
+    pose = make_transform(np.eye(3), np.array([0.0, 0.0, z]))
+    return S.SceneObject("wall", "wall", PAPER, (S.plane(pose, flip=True),))
+
+
+def expected_diffuse(packed, points, distances, normals, emitter, power):
+    """Hand-shaded radiance of unshadowed diffuse points (textured albedo, Lambert, ambient)."""
+    prim = cast_rays(packed, points - 0.01 * normals, normals).primitive  # the surface itself
+    local = np.einsum("nij,nj->ni", packed.to_object[prim][:, :3, :3], points) \
+        + packed.to_object[prim][:, :3, 3]
+    texture = np.array([solid_texture(*p, PAPER.texture_seed, PAPER.texture_scale_mm,
+                                      d / K_SMALL[0, 0]) for p, d in zip(local, distances)])
+    albedo = PAPER.albedo * (1 - TEXTURE_CONTRAST + 2 * TEXTURE_CONTRAST * texture)
+    to_light = emitter - points
+    r = np.linalg.norm(to_light, axis=1)
+    cos = np.maximum(0.0, np.sum(normals * to_light, axis=1) / r)
+    return albedo * (AMBIENT + power * cos / r**2)
+
+
+def render_small(packed, emitter, power, T_cam_to_wcs=np.eye(4)):
+    return render_radiance_images(packed, K_SMALL, None, SIZE, T_cam_to_wcs,
+                                  np.array([emitter], float), np.array([power]), AMBIENT)[0]
+
+
+def test_lambertian_shading_matches_hand_computation():
+    packed = pack_objects([], wall(), np.eye(4))
+    emitter, power = np.array([80.0, -50.0, 20.0]), 9.0e4
+    image = render_small(packed, emitter, power)
+    origins, directions = camera_rays(K_SMALL, None, SIZE, np.eye(4))
+    hits = cast_rays(packed, origins, directions)
+    expected = expected_diffuse(packed, hits.points, hits.t, hits.normals, emitter, power)
+    np.testing.assert_allclose(image.ravel(), expected, rtol=1e-5)
+
+
+@pytest.mark.parametrize("kind", ["diffuse", "transparent"])
+def test_shadows_of_an_opaque_and_of_a_glass_plate(kind):
+    """A plate between a lamp and the wall, outside the camera's view: the opaque plate
+    leaves only ambient light, the glass one passes (1 - R)² at its two faces."""
+    lamp, power = np.array([300.0, 0.0, 0.0]), 9.0e4
+    normal = np.array([-1.0, 0.0, 1.0]) / math.sqrt(2.0)     # facing the lamp's light
+    plate_pose = make_transform(rotation_about_axis(np.array([0.0, 1.0, 0.0]), np.deg2rad(-45)),
+                                np.array([150.0, 0.0, 150.0]))
+    material = PAPER if kind == "diffuse" else S.Material("glass", "transparent",
+                                                          refractive_index=1.5)
+    plate = S.SceneObject("plate", "plate", material,
+                          (S.box((60.0, 60.0, 2.0)).moved(plate_pose),))
+    packed = pack_objects([plate], wall(), np.eye(4))
+    image = render_small(packed, lamp, power)
+    origins, directions = camera_rays(K_SMALL, None, SIZE, np.eye(4))
+    hits = cast_rays(packed, origins, directions)
+    assert np.all(hits.instance == 0)                       # the camera sees only the wall
+    to_lamp = lamp - hits.points
+    entry = cast_rays(packed, hits.points, to_lamp, t_min=1e-3)
+    blocked = entry.instance == 1
+    assert 0.1 < blocked.mean() < 0.9
+    # leave out the light rays that cross the plate's 2 mm rim
+    exit_ = cast_rays(packed, np.where(blocked[:, None], entry.points, hits.points), to_lamp,
+                      t_min=1e-3)
+    through_faces = (np.abs(entry.normals @ normal) > 0.999) & (np.abs(exit_.normals @ normal)
+                                                                > 0.999)
+    clean = ~blocked | through_faces
+    assert clean.mean() > 0.95
+    lit = expected_diffuse(packed, hits.points, hits.t, hits.normals, lamp, power)
+    unlit = expected_diffuse(packed, hits.points, hits.t, hits.normals, lamp, 0.0)
+    if kind == "diffuse":
+        transmitted = np.zeros(len(lit))
+    else:
+        cos = np.abs(to_lamp @ normal) / np.linalg.norm(to_lamp, axis=1)
+        transmitted = (1 - np.array([fresnel_dielectric(c, 1.0, 1.5) for c in cos])) ** 2
+    expected = np.where(blocked, unlit + transmitted * (lit - unlit), lit)
+    np.testing.assert_allclose(image.ravel()[clean], expected[clean], rtol=1e-5)
+
+
+def test_thin_glass_plate_transmits_fresnel_squared():
+    """A 2 mm plate in front of the wall: the wall is seen at (1-R₁)(1-R₂), shifted by the
+    plate's refraction, plus the reflected branches (environment)."""
+    n = 1.5
+    plate = S.SceneObject("plate", "plate", S.Material("glass", "transparent", refractive_index=n),
+                          (S.box((400.0, 400.0, 2.0), (0.0, 0.0, 100.0)),))
+    packed = pack_objects([plate], wall(), np.eye(4))
+    emitter, power = np.array([0.0, 0.0, -1.0]), 0.0       # ambient light only
+    image = render_small(packed, emitter, power)
+    origins, d = camera_rays(K_SMALL, None, SIZE, np.eye(4))
+    cos_out = d[:, 2]
+    sin_in = np.sqrt(1 - cos_out**2) / n
+    cos_in = np.sqrt(1 - sin_in**2)
+    lateral = np.hypot(d[:, 0], d[:, 1])
+    # inside the plate the ray runs at the refracted angle: it exits 2·tanθt off sideways
+    # instead of 2·tanθ; afterwards it is parallel to d again
+    shift = 2.0 * (sin_in / cos_in - lateral / cos_out)
+    direction_xy = d[:, :2] / np.maximum(lateral, 1e-12)[:, None]
+    points = origins + (300.0 / cos_out)[:, None] * d
+    points[:, :2] += shift[:, None] * direction_xy
+    length = 98.0 / cos_out + 2.0 / cos_in + 199.0 / cos_out
+    wall_radiance = expected_diffuse(packed, points, length, np.tile([0, 0, -1.0], (len(d), 1)),
+                                     emitter, power)
+    r = np.array([fresnel_dielectric(c, 1.0, n) for c in cos_out])   # equal at both faces
+    expected = (1 - r) ** 2 * wall_radiance + r * ENVIRONMENT_RADIANCE \
+        + (1 - r) * r * ENVIRONMENT_RADIANCE
+    np.testing.assert_allclose(image.ravel(), expected, rtol=2e-3)
+
+
+def test_mirror_shows_the_reflected_wall():
+    """A mirror at 45° in front of the camera shows a wall beside it, times its reflectance."""
+    mirror_material = S.Material("mirror", "specular", albedo=0.9)
+    mirror_pose = make_transform(rotation_about_axis(np.array([1.0, 0, 0]), np.deg2rad(-135)),
+                                 np.array([0.0, 0.0, 100.0]))
+    mirror = S.SceneObject("m", "mirror", mirror_material, (S.plane(mirror_pose),))
+    side_wall_pose = make_transform(rotation_about_axis(np.array([1.0, 0, 0]), np.deg2rad(90)),
+                                    np.array([0.0, 150.0, 0.0]))
+    side = S.SceneObject("wall", "wall", PAPER, (S.plane(side_wall_pose),))
+    packed = pack_objects([mirror], side, np.eye(4))
+    image = render_small(packed, np.array([0.0, 0.0, -1.0]), 0.0)
+    origins, d = camera_rays(K_SMALL, None, SIZE, np.eye(4))
+    at_mirror = cast_rays(packed, origins, d)
+    assert np.all(at_mirror.code == 4)
+    n = at_mirror.normals
+    reflected = d - 2 * np.sum(d * n, axis=1)[:, None] * n
+    at_wall = cast_rays(packed, at_mirror.points, reflected, t_min=1e-3)
+    wall_radiance = expected_diffuse(packed, at_wall.points, at_mirror.t + at_wall.t,
+                                     at_wall.normals, np.zeros(3), 0.0)
+    np.testing.assert_allclose(image.ravel(), 0.9 * wall_radiance, rtol=1e-5)
+
+
+def test_exposure_noise_statistics_and_clipping():
+    rng = np.random.default_rng(0)
+    level = 0.4
+    image = expose(np.full((200, 200), level, np.float32), rng, read_noise_dn=1.0,
+                   full_well_electrons=10000.0)
+    signal = EXPOSURE_DN * level
+    assert image.dtype == np.uint8
+    assert image.mean() == pytest.approx(signal, abs=0.1)
+    assert image.std() == pytest.approx(math.sqrt(signal * 255 / 10000 + 1 + 1 / 12), rel=0.05)
+    assert np.all(expose(np.full((4, 4), 5.0, np.float32), rng) == 255)
+
+
+def test_raw_rays_reproject_onto_the_pixel_centres(rig):
+    calib = rig.sensor2
+    directions = raw_camera_directions(calib.K1, calib.D1, calib.raw_size)
+    assert raw_camera_directions(calib.K1, calib.D1, calib.raw_size) is directions   # cached
+    pixels, _ = cv2.projectPoints(directions[::97].reshape(-1, 1, 3), np.zeros(3), np.zeros(3),
+                                  calib.K1, calib.D1)
+    width = calib.raw_size[0]
+    index = np.arange(0, len(directions), 97)
+    expected = np.column_stack([index % width, index // width]).astype(float)
+    np.testing.assert_allclose(pixels.reshape(-1, 2), expected, atol=1e-3)
+
+
+def test_scaled_camera_keeps_pixel_centres():
+    K, size = scaled_camera(K_SMALL, SIZE, 0.5)
+    assert size == (20, 15)
+    # the image centre stays the image centre: (W-1)/2 ↦ (W'-1)/2
+    assert K[0, 2] == pytest.approx(9.5) and K[1, 2] == pytest.approx(7.0) and K[0, 0] == 30.0
+
+
+def test_pairs_are_reproducible_and_lightings_differ(rig, config):
+    scene = single_kind_scene("diffuse", np.random.default_rng(1), config, rig, n_objects=2)
+    packed = pack_scene(scene, scene.table_angle_deg, rig)
+    emitters = emitter_positions(2, rig, np.random.default_rng(2))
+    first = render_stereo_raw(packed, rig, emitters, rng=np.random.default_rng(5), size_scale=0.25)
+    again = render_stereo_raw(packed, rig, emitters, rng=np.random.default_rng(5), size_scale=0.25)
+    assert len(first) == 2
+    width, height = rig.sensor2.raw_size
+    for (left, right), (left2, right2) in zip(first, again, strict=True):
+        assert left.shape == right.shape == (round(height / 4), round(width / 4))
+        assert left.dtype == np.uint8
+        assert np.array_equal(left, left2) and np.array_equal(right, right2)
+    assert np.mean(np.abs(first[0][0].astype(int) - first[1][0])) > 2.0
+
+
+def test_camera3_image(rig, config):
+    scene = single_kind_scene("diffuse", np.random.default_rng(1), config, rig, n_objects=1)
+    image = render_camera3(pack_scene(scene, scene.table_angle_deg, rig), rig,
+                           np.random.default_rng(0))
+    assert image.shape == (rig.camera3.size[1], rig.camera3.size[0])
+    assert 20 < image.mean() < 200 and image.std() > 10
+
+
+# --- acceptance: SGBM on diffuse vs transparent scenes ----------------------------------
+
+def rectified_pair(rig, left, right):
+    calib = rig.sensor2
+    views = []
+    for image, K, D, R, P in ((left, calib.K1, calib.D1, calib.R1, calib.P1),
+                              (right, calib.K2, calib.D2, calib.R2, calib.P2)):
+        map_x, map_y = cv2.initUndistortRectifyMap(K, D, R, P, calib.rect_size, cv2.CV_32FC1)
+        views.append(cv2.remap(image, map_x, map_y, cv2.INTER_LINEAR))
+    return views
+
+
+def truth_disparity(packed, rig):
+    """Left-view disparity of the first (opaque) surface, by casting the rectified rays."""
+    calib = rig.sensor2
+    T_s_to_wcs = invert_transform(rig.T_wcs_to_s)
+    origins, directions = camera_rays(calib.P1[:, :3], None, calib.rect_size, T_s_to_wcs,
+                                      rectified_R=calib.R1)
+    hits = cast_rays(packed, origins, directions)
+    rect = (hits.points @ rig.T_wcs_to_s[:3, :3].T + rig.T_wcs_to_s[:3, 3]) @ calib.R1.T
+    x_left = (calib.P1[0, 0] * rect[:, 0] + calib.P1[0, 2] * rect[:, 2]) / rect[:, 2]
+    x_right = (calib.P2[0, 0] * rect[:, 0] + calib.P2[0, 2] * rect[:, 2] + calib.P2[0, 3]) \
+        / rect[:, 2]
+    width, height = calib.rect_size
+    return (x_left - x_right).reshape(height, width), hits.code.reshape(height, width)
+
+
+def sgbm_against_truth(rig, config, kind):
+    scene = single_kind_scene(kind, np.random.default_rng(3), config, rig)
+    packed = pack_scene(scene, scene.table_angle_deg, rig)
+    (left, right), = render_stereo_raw(packed, rig, emitter_positions(1, rig,
+                                                                      np.random.default_rng(4)),
+                                       rng=np.random.default_rng(0))
+    truth, code = truth_disparity(packed, rig)
+    low = math.floor(np.nanmin(truth)) - 4
+    count = 16 * math.ceil((np.nanmax(truth) + 4 - low) / 16)
+    estimate = compute_disparity(*rectified_pair(rig, left, right), "sgbm", low, count)
+    return truth, estimate, code
+
+
+def test_sgbm_matches_a_diffuse_scene(rig, config):
+    truth, estimate, _ = sgbm_against_truth(rig, config, "diffuse")
+    both = np.isfinite(truth) & np.isfinite(estimate)
+    assert both.mean() > 0.5
+    assert np.mean(np.abs(estimate[both] - truth[both]) > 2.0) <= 0.05
+
+
+def test_sgbm_fails_on_transparent_objects(rig, config):
+    truth, estimate, code = sgbm_against_truth(rig, config, "transparent")
+    glass = (code == S.MATERIAL_CODES["transparent"]) & np.isfinite(truth)
+    assert glass.sum() > 1000
+    matched = glass & np.isfinite(estimate)
+    empty = 1.0 - matched.sum() / glass.sum()
+    bad = np.mean(np.abs(estimate[matched] - truth[matched]) > 2.0) if matched.any() else 1.0
+    assert bad >= 0.3 or empty >= 0.3
