@@ -107,6 +107,7 @@ def calibrate_capture(capture_dir: str | os.PathLike, *,
     say("sensor2 stereo calibration")
     from transpec3d.stereo.checkerboard import calibrate_from_capture
     stereo, stereo_report = calibrate_from_capture(root, capture.get("stereo_calibration"))
+    camera3 = _load_camera3(calibration / "camera3.yaml")
 
     say("wcs from sensor1's hemisphere scan")
     nominal = require(specimens, "hemisphere_centres_mm", (4, 3), capture_path, where="specimens")
@@ -139,7 +140,6 @@ def calibrate_capture(capture_dir: str | os.PathLike, *,
     T_wcs_to_s = wcs_in_sensor2(wcs_s.T_wcs_to_sensor, axis_point, axis_direction,
                                 specimen_angle)
 
-    camera3 = _load_camera3(calibration / "camera3.yaml")
     residuals = {
         "sensor2_calibration": _stereo_figures(stereo_report),
         "axis": _axis_figures(axis_fit, balls, ball, axis_angles),
