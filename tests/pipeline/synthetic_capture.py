@@ -18,7 +18,7 @@ from transpec3d.io.image import write_image
 from transpec3d.io.ply import write_ply
 from transpec3d.io.yamlio import save_yaml
 from transpec3d.rig.chain import table_motion
-from transpec3d.rig.model import MonoCamera, Rig, TurningAxis
+from transpec3d.rig.model import MonoCamera, ReferenceSensor, Rig, TurningAxis
 from transpec3d.rig.rigfile import save_rig
 from transpec3d.stereo.calibration import rectify_calibration
 
@@ -52,9 +52,15 @@ def make_rig(camera3: bool = False) -> Rig:
         mono = MonoCamera(K=np.array([[150.0, 0, 59.5], [0, 150.0, 49.5], [0, 0, 1]]),
                           D=np.array([0.05, 0.0, 0.0, 0.0, 0.0]), size=(120, 100),
                           T_s_to_cam3=make_transform(np.eye(3), [-30.0, 0.0, 0.0]))
+    sensor1 = ReferenceSensor(raster_size=SENSOR1_RASTER, K=sensor1_matrix(), noise_sigma_mm=0.0)
     return Rig(sensor2=calib, axis=TurningAxis(AXIS_POINT, AXIS_DIRECTION),
                delta_alpha_deg=DELTA_ALPHA, specimen_angle_deg=DELTA_ALPHA,
-               T_wcs_to_gt=T_wcs_to_gt, T_wcs_to_s=T_wcs_to_s, camera3=mono)
+               T_wcs_to_gt=T_wcs_to_gt, T_wcs_to_s=T_wcs_to_s, sensor1=sensor1, camera3=mono)
+
+
+def sensor1_matrix() -> np.ndarray:
+    """Camera matrix of sensor1's raster (gt frame)."""
+    return np.array([[SENSOR1_F, 0, 79.5], [0, SENSOR1_F, 59.5], [0, 0, 1]])
 
 
 def sphere_centre_wcs(index: int) -> np.ndarray:
@@ -91,8 +97,7 @@ def pixel_rays(K, size):
 
 def sensor1_cloud(rig: Rig, index: int):
     """Noise-free sensor1 points (gt frame) and raster indices: sphere and background."""
-    K = np.array([[SENSOR1_F, 0, 79.5], [0, SENSOR1_F, 59.5], [0, 0, 1]])
-    rays = pixel_rays(K, SENSOR1_RASTER)
+    rays = pixel_rays(sensor1_matrix(), SENSOR1_RASTER)
     centre_gt = apply_transform(rig.T_wcs_to_gt, sphere_centre_wcs(index)[None])[0]
     T_gt_to_wcs = invert_transform(rig.T_wcs_to_gt)
     # the plane in gt: n_gt . p + d_gt = 0

@@ -2,8 +2,8 @@
 
 Used by ``transpec3d demo`` and by the acceptance benchmark. The figures:
 
-* **accuracy** — |GT - truth| on object pixels away from silhouettes (no other instance and
-  no truth gap within `band` px) that sensor1 saw;
+* **accuracy** — |GT - truth| on object pixels away from silhouettes (no other instance, no
+  truth gap and no edge of sensor1's view within `band` px) that sensor1 saw;
 * **density** — the share of those pixels that have ground truth;
 * **leaks** — ground truth on metal/thin-film pixels and on the background, each away from
   silhouettes (there should be none, unless background fill is on).
@@ -156,7 +156,9 @@ def compare_scene(gt: np.ndarray, truth: np.ndarray, instances: np.ndarray,
     has_gt = np.isfinite(gt)
     interior = away_from_silhouettes(instances, truth_valid, band)
     visible = (instances > 0) & ~np.isin(materials, THERMALLY_INVISIBLE) & truth_valid
-    scored = interior & visible & seen
+    # the edge of what sensor1 saw is a silhouette in its view: keep the band there too
+    seen_inside = away_from_silhouettes(seen.astype(np.uint16), np.ones_like(seen), band) & seen
+    scored = interior & visible & seen_inside
     errors = np.abs(gt[scored & has_gt].astype(np.float64) - truth[scored & has_gt])
     objects = visible & seen
     background_interior = away_from_silhouettes(instances, np.ones_like(truth_valid), band) & (instances == 0)

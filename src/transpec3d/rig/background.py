@@ -114,7 +114,8 @@ def background_plane(points_wcs: np.ndarray, spec: BackgroundSpec, *, seed: int 
     """The background plane ``(unit normal n, offset d)`` with ``n · p + d = 0``, or None.
 
     For ``mode='auto'`` a RANSAC plane fit (inlier distance ``spec.tolerance_mm``) on at most
-    20 000 points drawn with `seed`, refined on all points within the tolerance.
+    20 000 points drawn with `seed`, refined on all points within the tolerance; None when
+    fewer than 3 points are left to search.
     """
     if spec.mode == "none":
         return None
@@ -122,7 +123,7 @@ def background_plane(points_wcs: np.ndarray, spec: BackgroundSpec, *, seed: int 
         scale = np.linalg.norm(spec.plane_wcs[:3])
         return spec.plane_wcs[:3] / scale, float(spec.plane_wcs[3] / scale)
     if len(points_wcs) < 3:
-        raise TranspecError("background: auto needs at least 3 points to find a plane")
+        return None  # nothing to remove the plane from
     rng = np.random.default_rng(seed)
     subset = points_wcs
     if len(points_wcs) > _RANSAC_SAMPLE_POINTS:
