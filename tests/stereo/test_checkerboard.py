@@ -1,0 +1,294 @@
+"""Stereo calibration from synthetic checkerboard pairs of a known distorted camera pair."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from transpec3d.errors import InputError, TranspecError
+from transpec3d.geometry.transform import make_transform, rotation_angle
+from transpec3d.io.image import write_image
+from transpec3d.io.yamlio import save_yaml
+from transpec3d.sim.checkerboard import default_board_poses, render_checkerboard_views
+from transpec3d.stereo.checkerboard import (
+    board_points,
+    calibrate_from_capture,
+    calibrate_from_corners,
+    detect_corners,
+)
+from transpec3d.stereo.rectify import rectify_pair
+
+SCALE = 0.4  # 646 x 496 px, f = 960 px: same field of view as the full-size pair
+N_VIEWS = 9
+DISTANCE_MM, SHIFT_MM = 650.0, 60.0  # boards spread over the field, all in both views
+RECT_SIZE = [672, 522]  # 0.4 x the paper's 1680 x 1304
+
+
+def _write_pairs(folder, views):
+    folder.mkdir(parents=True, exist_ok=True)
+    for k, (left, right) in enumerate(views):
+        write_image(folder / f"left_{k:03d}.png", left)
+        write_image(folder / f"right_{k:03d}.png", right)
+
+
+def _config(board, **extra):
+    return {"pattern": {"inner_corners": list(board.inner_corners), "square_mm": board.square_mm},
+            "flags": 0, "alpha": 0.0, **extra}
+
+
+def _ray_image_difference(K_est, D_est, K_true, D_true, size, region=None) -> float:
+    """Largest image distance (px) between where the estimated and the true camera
+    project the same rays, over pixels of the image (or inside the polygon `region`)."""
+    width, height = size
+    xs, ys = np.meshgrid(np.linspace(0, width - 1, 41), np.linspace(0, height - 1, 31))
+    pixels = np.stack([xs.ravel(), ys.ravel()], axis=1)
+    if region is not None:
+        hull = cv2.convexHull(region.astype(np.float32))
+        pixels = pixels[[cv2.pointPolygonTest(hull, (float(x), float(y)), False) >= 0
+                         for x, y in pixels]]
+    rays = cv2.undistortPointsIter(pixels.reshape(-1, 1, 2), K_true, D_true, None, None,
+                                   (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14))
+    rays = np.concatenate([rays.reshape(-1, 2), np.ones((len(pixels), 1))], axis=1)
+    projected, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), K_est, D_est)
+    return float(np.linalg.norm(projected.reshape(-1, 2) - pixels, axis=1).max())
+
+
+def _true_corners(poses, K, D, T_s_to_cam, board) -> np.ndarray:
+    """Projections (n·cols·rows, 2) of the board corners in all `poses`."""
+    points = board_points(board.inner_corners, board.square_mm)
+    found = []
+    for pose in poses:
+        T = T_s_to_cam @ pose
+        projected, _ = cv2.projectPoints(points, cv2.Rodrigues(T[:3, :3])[0], T[:3, 3], K, D)
+        found.append(projected.reshape(-1, 2))
+    return np.concatenate(found)
+
+
+@pytest.fixture(scope="module")
+def capture(tmp_path_factory, sensor2_truth, board):
+    """A capture with N_VIEWS noise-free board pairs, calibrated once for several tests."""
+    truth = sensor2_truth(SCALE)
+    poses = default_board_poses(N_VIEWS, DISTANCE_MM, np.random.default_rng(7), calib=truth,
+                                max_shift_mm=SHIFT_MM)
+    views = render_checkerboard_views(truth, poses, board.inner_corners, board.square_mm,
+                                      supersample=2)
+    root = tmp_path_factory.mktemp("capture")
+    _write_pairs(root / "calibration" / "stereo", views)
+    calib, report = calibrate_from_capture(root, _config(board, rect_size=RECT_SIZE))
+    return {"root": root, "truth": truth, "poses": poses, "views": views, "calib": calib,
+            "report": report}
+
+
+def test_noise_free_boards_reproject_within_a_tenth_of_a_pixel(capture):
+    report = capture["report"]
+    print(f"\noverall RMS {report.rms:.4f} px; per view "
+          + ", ".join(f"{v.name}: {v.rms_left:.4f}/{v.rms_right:.4f}" for v in report.views))
+    assert report.source == "checkerboard"
+    assert len(report.used) == N_VIEWS and not report.rejected and not report.undetected
+    assert report.rms <= 0.1
+    assert max(view.rms for view in report.views) <= 0.1
+
+
+def test_recovered_parameters_match_truth(capture, board):
+    """Within the precision Zhang's method has here: corners good to ~0.03 px on a 646 px
+    image give the focal length to ~0.2 % and the principal point to ~1 px (the same
+    calibration from exactly projected corners plus 0.03 px noise errs as much)."""
+    calib, truth = capture["calib"], capture["truth"]
+    focal_error = max(np.abs(np.diag(K)[:2] - np.diag(Kt)[:2]).max()
+                      for K, Kt in ((calib.K1, truth.K1), (calib.K2, truth.K2)))
+    centre_error = max(np.abs(K[:2, 2] - Kt[:2, 2]).max()
+                       for K, Kt in ((calib.K1, truth.K1), (calib.K2, truth.K2)))
+    covered1 = _true_corners(capture["poses"], truth.K1, truth.D1, np.eye(4), board)
+    covered2 = _true_corners(capture["poses"], truth.K2, truth.D2,
+                             make_transform(truth.R, truth.T), board)
+    whole1, whole2, board1, board2 = (
+        _ray_image_difference(K, D, Kt, Dt, truth.raw_size, region)
+        for K, D, Kt, Dt, region in (
+            (calib.K1, calib.D1, truth.K1, truth.D1, None),
+            (calib.K2, calib.D2, truth.K2, truth.D2, None),
+            (calib.K1, calib.D1, truth.K1, truth.D1, covered1),
+            (calib.K2, calib.D2, truth.K2, truth.D2, covered2)))
+    rotation_error = np.rad2deg(rotation_angle(calib.R @ truth.R.T))
+    translation_error = np.linalg.norm(calib.T - truth.T)
+    print(f"\nfocal {focal_error:.3f} px, principal point {centre_error:.3f} px "
+          f"(f = {truth.K1[0, 0]}); D1 {np.round(calib.D1, 4).tolist()} vs "
+          f"{truth.D1.tolist()}; ray-to-pixel difference where the boards were: left "
+          f"{board1:.3f} px, right {board2:.3f} px; whole image (extrapolated): "
+          f"{whole1:.3f}, {whole2:.3f} px; R {rotation_error:.4f} deg, T {translation_error:.4f} mm "
+          f"{np.round(calib.T - truth.T, 4).tolist()}, baseline {calib.baseline:.4f} vs "
+          f"{truth.baseline:.4f} mm")
+    assert focal_error < 3.0 and centre_error < 2.0
+    assert abs(calib.D1[0] - truth.D1[0]) < 0.02 and abs(calib.D2[0] - truth.D2[0]) < 0.02
+    # Inside the area the boards covered the model holds; k2, k3 extrapolate badly beyond.
+    assert board1 < 1.5 and board2 < 1.5
+    assert rotation_error < 0.15
+    assert translation_error < 1.5
+    assert abs(calib.baseline - truth.baseline) < 0.3
+
+
+def test_estimated_calibration_aligns_rows_within_a_tenth_of_a_pixel(capture, board,
+                                                                      render_checkerboard_pair):
+    """Rows of the *calibrated* (not the true) rectification, two ways.
+
+    Exactly: true projections of dense points on three fresh board poses, mapped through
+    the calibrated undistortion and rectification. In images: one of those poses
+    rendered, rectified, its corners detected in both views (detection adds ~0.03 px).
+    """
+    truth, calib = capture["truth"], capture["calib"]
+    poses = default_board_poses(3, DISTANCE_MM, np.random.default_rng(99), calib=truth,
+                                max_shift_mm=SHIFT_MM)
+    u, v = np.meshgrid(np.linspace(-80, 80, 33), np.linspace(-50, 50, 21))
+    on_board = np.stack([u.ravel(), v.ravel(), np.zeros(u.size), np.ones(u.size)])
+    grid = np.concatenate([(pose @ on_board)[:3].T for pose in poses])
+    rows = []
+    for K, D, T, R_rect, P, Kc, Dc in (
+            (truth.K1, truth.D1, np.eye(4), calib.R1, calib.P1, calib.K1, calib.D1),
+            (truth.K2, truth.D2, make_transform(truth.R, truth.T), calib.R2, calib.P2, calib.K2,
+             calib.D2)):
+        raw, _ = cv2.projectPoints(grid, cv2.Rodrigues(T[:3, :3])[0], T[:3, 3], K, D)
+        rectified = cv2.undistortPointsIter(raw, Kc, Dc, R_rect, P, (
+            cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14))
+        rows.append(rectified.reshape(-1, 2)[:, 1])
+    exact = np.abs(rows[0] - rows[1])
+
+    left, right = rectify_pair(calib, *render_checkerboard_pair(truth, poses[1]))
+    found_left = detect_corners(left, board.inner_corners)
+    found_right = detect_corners(right, board.inner_corners)
+    imaged = found_left[:, 1] - found_right[:, 1]
+    print(f"\nrow misalignment, calibrated rectification: exact on the boards max "
+          f"{exact.max():.4f} px, RMS {np.sqrt((exact**2).mean()):.4f} px; from detected "
+          f"corners RMS {np.sqrt((imaged**2).mean()):.4f} px, mean {imaged.mean():.4f} px, "
+          f"max {np.abs(imaged).max():.4f} px")
+    assert exact.max() <= 0.1
+    assert np.sqrt((imaged**2).mean()) <= 0.1 and abs(imaged.mean()) <= 0.05
+
+
+def test_calibration_board_poses_and_order_match_the_renderer(capture, board):
+    """The detected corners are in the board frame of the simulator, without reversal."""
+    truth, (left, _) = capture["truth"], capture["views"][0]
+    T = capture["poses"][0]
+    expected, _ = cv2.projectPoints(board_points(board.inner_corners, board.square_mm),
+                                    cv2.Rodrigues(T[:3, :3])[0], T[:3, 3], truth.K1, truth.D1)
+    found = detect_corners(left, board.inner_corners)
+    error = np.linalg.norm(found - expected.reshape(-1, 2), axis=1)
+    print(f"\ncorner error vs projection: RMS {np.sqrt((error**2).mean()):.4f} px, "
+          f"max {error.max():.4f} px")
+    assert error.max() < 0.15
+
+
+def test_rectified_size_and_report(capture):
+    calib, report = capture["calib"], capture["report"]
+    assert calib.rect_size == report.rect_size == tuple(RECT_SIZE)
+    assert report.raw_size == capture["truth"].raw_size
+    assert report.baseline == pytest.approx(calib.baseline)
+    assert report.focal == pytest.approx(calib.focal)
+    assert report.doffs == pytest.approx(calib.P2[0, 2] - calib.P1[0, 2])
+
+
+def test_bad_view_is_rejected_and_the_pair_recalibrated(capture, board):
+    """Exact corner projections with 0.02 px noise; one view's right corners get 1.5 px."""
+    truth, rng, n_views = capture["truth"], np.random.default_rng(3), 6
+    n_corners = board.inner_corners[0] * board.inner_corners[1]
+    lefts, rights = (
+        np.split(_true_corners(capture["poses"][:n_views], K, D, T, board)
+                 + rng.normal(0.0, 0.02, (n_views * n_corners, 2)), n_views)
+        for K, D, T in ((truth.K1, truth.D1, np.eye(4)),
+                        (truth.K2, truth.D2, make_transform(truth.R, truth.T))))
+    rights[3] = rights[3] + rng.normal(0.0, 1.5, rights[3].shape)
+    fit = calibrate_from_corners(lefts, rights, board.inner_corners, board.square_mm,
+                                 truth.raw_size)
+    print(f"\nview RMS {np.round(fit.view_rms, 3).tolist()}, final RMS {fit.rms:.4f}")
+    assert fit.used.tolist() == [k != 3 for k in range(n_views)]
+    assert fit.view_rms[3].max() > 0.5 and fit.rms < 0.05
+
+
+def test_board_with_three_circle_marker_is_detected(sensor2_truth, board, render_checkerboard_pair):
+    truth = sensor2_truth(SCALE)
+    pose = default_board_poses(1, board.distance_mm, np.random.default_rng(1), calib=truth)[0]
+    left, _ = render_checkerboard_pair(truth, pose, marker=True)
+    plain = detect_corners(left, board.inner_corners)
+    required = detect_corners(left, board.inner_corners,
+                              flags=cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_MARKER)
+    expected, _ = cv2.projectPoints(board_points(board.inner_corners, board.square_mm),
+                                    cv2.Rodrigues(pose[:3, :3])[0], pose[:3, 3], truth.K1, truth.D1)
+    assert plain is not None and required is not None
+    assert np.abs(plain - expected.reshape(-1, 2)).max() < 0.2
+
+
+def test_given_calibration_file_wins_over_checkerboards(capture, sensor2_parameters, tmp_path):
+    p = sensor2_parameters(SCALE)
+    (tmp_path / "calibration").mkdir()
+    save_yaml(tmp_path / "calibration" / "sensor2.yaml",
+              {"K1": p["K1"], "D1": p["D1"], "K2": p["K2"], "D2": p["D2"], "R": p["R"],
+               "T": p["T"], "image_size": list(p["raw_size"]), "rect_size": [680, 520]})
+    calib, report = calibrate_from_capture(tmp_path, {"rect_size": [100, 100], "alpha": 0.5})
+    assert calib.rect_size == (680, 520) and calib.alpha == 0.5
+    assert report.source.endswith("sensor2.yaml") and report.rms is None and not report.views
+    np.testing.assert_allclose(calib.K1, p["K1"])
+    np.testing.assert_allclose(calib.R, p["R"], atol=1e-12)
+
+
+# --- inputs that cannot be used -------------------------------------------------------------
+
+def _blank_pairs(folder, count, size=(160, 120)):
+    blank = np.full(size[::-1], 128, np.uint8)
+    _write_pairs(folder, [(blank, blank)] * count)
+
+
+def test_board_never_found_names_the_folder_and_the_pattern(tmp_path, board):
+    folder = tmp_path / "calibration" / "stereo"
+    _blank_pairs(folder, 3)
+    with pytest.raises(InputError, match="never found.*inner_corners") as error:
+        calibrate_from_capture(tmp_path, _config(board))
+    assert error.value.path == str(folder)
+
+
+def test_too_few_views(tmp_path, capture, board):
+    folder = tmp_path / "calibration" / "stereo"
+    _write_pairs(folder, capture["views"][:2])
+    with pytest.raises(InputError, match="only 2 pair.*at least 3"):
+        calibrate_from_capture(tmp_path, _config(board))
+
+
+def test_images_of_different_sizes(tmp_path, capture, board):
+    folder = tmp_path / "calibration" / "stereo"
+    _write_pairs(folder, capture["views"][:3])
+    write_image(folder / "right_002.png", np.zeros((100, 120), np.uint8))
+    with pytest.raises(InputError, match="120x100 but .*must have the sensor's raw size") as error:
+        calibrate_from_capture(tmp_path, _config(board))
+    assert error.value.path.endswith("right_002.png")
+
+
+def test_pair_without_partner_and_badly_named_files(tmp_path, board):
+    folder = tmp_path / "calibration" / "stereo"
+    _blank_pairs(folder, 3)
+    (folder / "right_001.png").unlink()
+    with pytest.raises(InputError, match="no matching right_001.png") as error:
+        calibrate_from_capture(tmp_path, _config(board))
+    assert error.value.path.endswith("left_001.png")
+    (folder / "left_001.png").rename(folder / "left_1.png")
+    with pytest.raises(InputError, match="three digits"):
+        calibrate_from_capture(tmp_path, _config(board))
+
+
+def test_missing_inputs_and_bad_configuration(tmp_path, board):
+    with pytest.raises(InputError, match="no sensor2.yaml and no stereo/ folder"):
+        calibrate_from_capture(tmp_path, _config(board))
+    _blank_pairs(tmp_path / "calibration" / "stereo", 3)
+    with pytest.raises(InputError, match="stereo_calibration.pattern: missing key") as error:
+        calibrate_from_capture(tmp_path, {})
+    assert error.value.path.endswith("capture.yaml")
+    bad = _config(board)
+    bad["pattern"]["square_mm"] = -1.0
+    with pytest.raises(InputError, match="square_mm > 0"):
+        calibrate_from_capture(tmp_path, bad)
+    with pytest.raises(InputError, match="rect_size"):
+        calibrate_from_capture(tmp_path, _config(board, rect_size=[10]))
+
+
+def test_too_few_corner_views_in_memory(board):
+    corners = board_points(board.inner_corners, board.square_mm)[:, :2]
+    with pytest.raises(TranspecError, match="at least 3"):
+        calibrate_from_corners([corners] * 2, [corners] * 2, board.inner_corners,
+                               board.square_mm, (640, 480))
