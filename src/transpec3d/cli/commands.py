@@ -7,3 +7,4 @@ from transpec3d.cli import annotate  # noqa: F401
 from transpec3d.cli import split  # noqa: F401
 from transpec3d.cli import report  # noqa: F401
 from transpec3d.cli import project  # noqa: F401
+from transpec3d.cli import demo  # noqa: F401

@@ -267,3 +267,69 @@ def _write_counts(path: Path, counts: np.ndarray) -> None:
         from transpec3d.io.pfm import write_pfm
 
         write_pfm(path, counts.astype(np.float32))
+
+
+@dataclass(frozen=True)
+class ExampleResult:
+    """What :func:`project_example` wrote.
+
+    Attributes
+    ----------
+    ply, pfm, png, preview : Path
+        The example cloud, its projection as PFM and 16-bit PNG, and a colour preview.
+    projection : ProjectionResult
+        The PFM projection's summary (timings, valid fraction).
+    generate_seconds : float
+        Time to generate and write the cloud.
+    """
+
+    ply: Path
+    pfm: Path
+    png: Path
+    preview: Path
+    projection: ProjectionResult
+    generate_seconds: float
+
+
+def project_example(out_dir: str | os.PathLike, *, raster=(696, 534), image=(1680, 1304),
+                    seed: int = 0, png_scale: float = 256.0) -> ExampleResult:
+    """Generate the built-in example cloud and project it (TMRP, max filter: disparity).
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        Folder for ``example_cloud.ply``, ``example_disparity.pfm``, ``.png`` (16-bit,
+        fixed point 1/`png_scale` px) and ``example_preview.png`` (turbo, NaN black).
+    raster, image : tuple of int
+        Raster sensor and target image sizes ``(width, height)``.
+    seed : int
+        Seed of the example cloud.
+    png_scale : float
+        Fixed-point scale of the 16-bit PNG.
+
+    Returns
+    -------
+    ExampleResult
+    """
+    from transpec3d.io.ply import write_ply
+    from transpec3d.io.png16 import write_png16
+    from transpec3d.io.pfm import read_pfm
+    from transpec3d.raster.example import example_cloud
+    from transpec3d.viz.colormap import colorize_disparity, write_rgb
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    ply = out_dir / "example_cloud.ply"
+    write_ply(ply, example_cloud(raster=raster, image=image, seed=seed).properties(),
+              comments=["transpec3d example cloud: x, y image px; z disparity px"])
+    generate_seconds = time.perf_counter() - start
+    pfm = out_dir / "example_disparity.pfm"
+    projection = project_file(ply, pfm, image[0], image[1], raster_filter="max")
+    disparity = read_pfm(pfm)
+    png = out_dir / "example_disparity.png"
+    write_png16(png, disparity, png_scale)
+    preview = out_dir / "example_preview.png"
+    valid = disparity[np.isfinite(disparity)]
+    write_rgb(preview, colorize_disparity(disparity, float(valid.min()), float(valid.max())))
+    return ExampleResult(ply, pfm, png, preview, projection, generate_seconds)
