@@ -115,3 +115,10 @@ def test_any_single_character_damage_loads_or_fails_as_input_error(tmp_path_fact
 def test_wrongly_typed_optional_sections(tmp_path, edit, message):
     with pytest.raises(InputError, match=message):
         load_rig(_corrupt(tmp_path, edit))
+
+
+def test_damaged_distortion_list(tmp_path):
+    # Found by the property test above: a list turned into a string by a lost "[".
+    path = _corrupt(tmp_path, lambda d: d["sensor2"].__setitem__("D1", "--0.05, 0.02]"))
+    with pytest.raises(InputError, match="sensor2.D1: expected a list of distortion"):
+        load_rig(path)

@@ -175,7 +175,10 @@ def _vector(data: dict, key: str, parent: str) -> np.ndarray:
     name = _dotted(key, parent)
     if key not in data:
         raise TranspecError(f"{name}: missing")
-    array = np.asarray(data[key], dtype=float).ravel()
+    try:
+        array = np.asarray(data[key], dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise TranspecError(f"{name}: expected a list of distortion coefficients") from None
     if array.size not in (4, 5, 8, 12, 14) or not np.all(np.isfinite(array)):
         raise TranspecError(
             f"{name}: expected 4, 5, 8, 12 or 14 finite distortion coefficients, got {array.size}")
