@@ -121,9 +121,9 @@ def test_too_few_ball_scans(capture, tmp_path):
     root = _copy(capture, tmp_path)
     for path in sorted((root / "calibration" / "axis").glob("sphere_*.ply"))[2:]:
         path.unlink()
-    with pytest.raises(InputError, match="found 2 ball scans sphere_NN.ply, need at least 3") as error:
+    with pytest.raises(InputError, match="found 2 ball scans sphere_NN.ply, need at least 3") as err:
         calibrate_capture(root)
-    assert error.value.path == str(root / "calibration" / "axis")
+    assert err.value.path == str(root / "calibration" / "axis")
 
 
 def test_hemispheres_not_found(capture, tmp_path):

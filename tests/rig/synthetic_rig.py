@@ -139,7 +139,7 @@ class TrueRig:
 
     axis_point: np.ndarray = field(default_factory=lambda: np.array([4.0, 2.0, 45.0]))
     axis_direction: np.ndarray = field(
-        default_factory=lambda: np.array([0.004, 1.0, -0.012]) / np.linalg.norm([0.004, 1.0, -0.012]))
+        default_factory=lambda: np.array([0.004, 1.0, -0.012]) / np.linalg.norm([0.004, 1, -0.012]))
     delta_alpha_deg: float = 31.4
     specimen_angle_deg: float = 31.4
     sensor2_scale: float = 1.0004  # true length = scale · what sensor2 measures

@@ -68,7 +68,7 @@ def _corrupt(tmp_path, edit):
     (lambda d: d["sensor2"]["R"][0].__setitem__(0, 1.5), "sensor2.R: rotation is not orthonormal"),
     (lambda d: d["T_wcs_to_gt"][3].__setitem__(3, 2.0), "T_wcs_to_gt: last row"),
     (lambda d: d.pop("axis"), "axis: missing"),
-    (lambda d: d["axis"].__setitem__("direction", [0.0, 2.0, 0.0]), "axis.direction: must be a unit"),
+    (lambda d: d["axis"].__setitem__("direction", [0.0, 2.0, 0.0]), "axis.direction: must be"),
     (lambda d: d["sensor2"].__setitem__("K1", [[1.0, 2.0]]), "sensor2.K1: expected shape"),
     (lambda d: d.__setitem__("format_version", 7), "format_version"),
     (lambda d: d.__setitem__("delta_alpha_deg", "thirty"), "delta_alpha_deg: expected a finite"),

@@ -354,7 +354,8 @@ def _circle_candidates(samples: np.ndarray, points: np.ndarray):
     normals = normals / np.sqrt(squared_norms)[:, None]
     relative = points[None] - centres[:, None]
     height = np.einsum("kmi,ki->km", relative, normals)
-    radial = np.linalg.norm(relative - height[..., None] * normals[:, None], axis=2) - radii[:, None]
+    in_plane = relative - height[..., None] * normals[:, None]
+    radial = np.linalg.norm(in_plane, axis=2) - radii[:, None]
     distances = np.hypot(radial, height)
     distances[~valid] = np.inf
     return distances, lambda k: (centres[k], normals[k], float(radii[k]))

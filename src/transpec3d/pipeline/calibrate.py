@@ -315,7 +315,8 @@ def _tables(rig: Rig, wcs_gt: WcsFit, wcs_s: WcsFit) -> list[ReportTable]:
     summary = ReportTable("Rig", ("quantity", "value"), [
         ("Δα (deg)", f"{rig.delta_alpha_deg:.5f}"),
         ("α_S, specimen angle (deg)", f"{rig.specimen_angle_deg:.5f}"),
-        ("steps per degree", "-" if rig.steps_per_degree is None else f"{rig.steps_per_degree:.4f}"),
+        ("steps per degree",
+         "-" if rig.steps_per_degree is None else f"{rig.steps_per_degree:.4f}"),
         ("axis point, wcs (mm)", _vector(rig.axis.point, 4)),
         ("axis direction, wcs", _vector(rig.axis.direction, 6)),
         ("sensor2 scale factor", f"{rig.scale_factor:.7f}"),
@@ -339,7 +340,8 @@ def _tables(rig: Rig, wcs_gt: WcsFit, wcs_s: WcsFit) -> list[ReportTable]:
         fits.rows.append((f"prism face {index} (std {um(face['std_mm'])})", um(face["rms_mm"]),
                           um(face["flatness_mm"]), "-", str(face["inliers"])))
     if "sphere_bar" in r:
-        fits.rows.append(_sphere_row("bar spheres, sensor2 (worst)", r["sphere_bar"]["spheres"], um))
+        fits.rows.append(_sphere_row("bar spheres, sensor2 (worst)",
+                                     r["sphere_bar"]["spheres"], um))
     distances = ReportTable("Hemisphere centre distances (mm)",
                             ("pair", "nominal", "sensor1", "sensor2 (scaled)"),
                             [(name, f"{n:.4f}", f"{a:.4f}", f"{b:.4f}") for name, n, a, b in zip(
