@@ -259,10 +259,13 @@ def cast_rays_kernel(origins, directions, t_min, kind, to_local, params, primiti
             code_out[r] = code_of[material_of[index]]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def transform_directions(coordinates, matrix, out):
-    """``out[i] = normalise(matrix @ (x_i, y_i, 1))`` for image-plane coordinates (N, 2)."""
-    for i in prange(coordinates.shape[0]):
+    """``out[i] = normalise(matrix @ (x_i, y_i, 1))`` for image-plane coordinates (N, 2).
+
+    Serial: the loop is memory-bound, and waking threads costs more than it saves.
+    """
+    for i in range(coordinates.shape[0]):
         x = coordinates[i, 0]
         y = coordinates[i, 1]
         vx = matrix[0, 0] * x + matrix[0, 1] * y + matrix[0, 2]

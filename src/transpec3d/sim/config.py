@@ -78,6 +78,28 @@ _DEFAULTS: dict[str, Any] = {
         "distortion": [-0.04, 0.03, 0.0, 0.0, 0.0],
         "position_s_mm": [65.0, -45.0, 0.0],
     },
+    "specimens": {
+        "ball_diameter_mm": 30.0,
+        "ball_centre_mm": [42.0, 8.0, 30.0],
+        "axis_scans": 18,
+        "hemisphere_diameter_mm": 40.0,
+        "hemisphere_centres_mm": [[-30.0, 31.0, 0.0], [31.0, 29.5, 0.0], [-28.5, -29.0, 0.0],
+                                  [30.5, -27.5, 0.0]],
+        "plate_size_mm": [120.0, 120.0, 10.0],
+        "prism_size_mm": [60.0, 40.0, 40.0],
+        "prism_face_offset_mm": 25.0,
+        "sphere_bar_distance_mm": 100.06908,
+        "sphere_bar_diameters_mm": [14.99727, 14.99929],
+        "sphere_bar_poses": 4,
+    },
+    "calibration": {
+        "board_inner_corners": [9, 6],
+        "board_square_mm": 15.0,
+        "board_views": 10,
+        "board_supersample": 2,
+        "board_noise": 1.0,
+        "active_stereo_step": 2,
+    },
     "background": {
         "distance_mm": 150.0,
         "tilt_deg": 30.0,
@@ -300,7 +322,12 @@ _POSITIVE = ("volume.size_mm", "sensor1.raster_size", "sensor1.focal_px", "senso
              "sensor2.base_mm", "sensor2.distance_mm", "sensor2.convergence_distance_mm",
              "camera3.size", "camera3.focal_px", "table.steps_per_degree",
              "background.distance_mm", "background.texture_scale_mm",
-             "background.half_size_mm")
+             "background.half_size_mm", "specimens.ball_diameter_mm", "specimens.axis_scans",
+             "specimens.hemisphere_diameter_mm", "specimens.plate_size_mm",
+             "specimens.prism_size_mm", "specimens.sphere_bar_distance_mm",
+             "specimens.sphere_bar_diameters_mm", "calibration.board_inner_corners",
+             "calibration.board_square_mm", "calibration.board_views",
+             "calibration.board_supersample", "calibration.active_stereo_step")
 _UNIT_INTERVAL = ("sensor1.dropout_fraction", "background.albedo")
 
 

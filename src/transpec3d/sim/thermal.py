@@ -40,6 +40,8 @@ class ThermalScan:
         The same points without noise (gt frame), for checks.
     instance : int32 (N,)
         Object instance of each point (0 background).
+    primitive : int32 (N,)
+        Packed primitive index of each point (for checks against the analytic surfaces).
     """
 
     points: np.ndarray
@@ -47,6 +49,7 @@ class ThermalScan:
     raster_y: np.ndarray
     clean_points: np.ndarray
     instance: np.ndarray
+    primitive: np.ndarray
 
     def ply_columns(self) -> dict[str, np.ndarray]:
         """Columns of ``sensor1.ply``: x y z (float64) raster_x raster_y (int32)."""
@@ -85,13 +88,15 @@ def scan_packed(packed, rig, config: dict, rng: np.random.Generator) -> ThermalS
     keep &= rng.random(keep.size) >= s1["dropout_fraction"]
     index = np.flatnonzero(keep)
     noise = rng.normal(0.0, rig.sensor1.noise_sigma_mm, index.size)
-    clean = hits.points[index]
-    noisy = clean + noise[:, None] * directions[index]
+    # the same rays in the gt frame, where they start at the origin: p = t · d
+    gt_directions = camera_rays(rig.sensor1.K, None, (width, height), np.eye(4),
+                                rectified_R=np.eye(3))[1][index]
+    distance = hits.t[index]
     raster_y, raster_x = np.divmod(index, width)
-    return ThermalScan(points=apply_transform(rig.T_wcs_to_gt, noisy),
+    return ThermalScan(points=(distance + noise)[:, None] * gt_directions,
                        raster_x=raster_x.astype(np.int32), raster_y=raster_y.astype(np.int32),
-                       clean_points=apply_transform(rig.T_wcs_to_gt, clean),
-                       instance=hits.instance[index])
+                       clean_points=distance[:, None] * gt_directions,
+                       instance=hits.instance[index], primitive=hits.primitive[index])
 
 
 def _visible_from(packed, points: np.ndarray, eye: np.ndarray) -> np.ndarray:

@@ -1,0 +1,170 @@
+"""``transpec3d simulate``: write a complete virtual capture with its truth.
+
+The virtual rig (DESIGN.md §5, :mod:`transpec3d.sim.config`) produces exactly what a real
+session would (``capture.yaml``, ``calibration/``, ``scenes/``) plus ``truth/`` (the true rig
+and per-scene analytic disparity, depth and masks). The same seed gives byte-identical
+files.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from transpec3d.errors import TranspecError
+from transpec3d.io.yamlio import save_yaml
+from transpec3d.rig.model import Rig
+from transpec3d.sim.scene import Scene
+
+#: Folders a simulation writes; an earlier simulation's are removed before writing again.
+_OUTPUT_PARTS = ("calibration", "scenes", "truth")
+
+
+@dataclass
+class SimResult:
+    """What :func:`simulate_capture` wrote.
+
+    Attributes
+    ----------
+    capture : Path
+        The capture directory.
+    rig : Rig
+        The true rig (as in ``truth/rig.yaml``).
+    scenes : list of Scene
+        The simulated scenes, in order.
+    counts : dict
+        Per scene id: sensor1 points, sensor2 cloud points, lightings.
+    checkerboard_pairs : int
+        Number of checkerboard pairs written.
+    seconds : dict
+        Wall time per stage (not written to any file).
+    """
+
+    capture: Path
+    rig: Rig
+    scenes: list[Scene]
+    counts: dict[str, dict] = field(default_factory=dict)
+    checkerboard_pairs: int = 0
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+def simulate_capture(out_dir: str | os.PathLike, *, scenes: int = 4, lightings: int = 6,
+                     seed: int = 0, rig_config=None, scale: float = 1.0,
+                     camera3: bool = False, scene_files: Sequence[str | os.PathLike] = (),
+                     progress: Callable[[str, int, int], None] | None = None) -> SimResult:
+    """Simulate a capture directory (DESIGN.md §6.1) with ``truth/``.
+
+    Parameters
+    ----------
+    out_dir : path
+        Output folder; created if missing. A folder holding an earlier simulation (its
+        ``capture.yaml`` or ``truth/rig.yaml``) is overwritten; any other non-empty folder is
+        refused.
+    scenes : int
+        Number of random scenes, cycling through the eight categories.
+    lightings : int
+        Lightings (stereo pairs) per scene (the paper uses 6–7).
+    seed : int
+        Seed of everything random; the same seed gives byte-identical files.
+    rig_config : None, path or dict
+        Overrides of the default rig: a YAML file (``--rig``) or a nested mapping.
+    scale : float
+        Factor on every image size and focal length (``--scale``).
+    camera3 : bool
+        Also simulate the optional mono camera3 (image, calibration file, depth truth).
+    scene_files : sequence of path
+        ``scene.yaml`` files with catalog objects and poses to simulate instead of random
+        scenes (then `scenes` is ignored).
+    progress : callable, optional
+        ``progress(message, done, total)`` after each unit of work.
+
+    Returns
+    -------
+    SimResult
+
+    Raises
+    ------
+    TranspecError
+        Bad arguments, an unusable rig or scene file (naming the key), or an output folder
+        that holds something else.
+    """
+    from transpec3d.sim import capture as writer
+    from transpec3d.sim.config import build_true_rig, default_sim_config, load_sim_config, \
+        merge_sim_config
+    from transpec3d.sim.generator import generate_scenes
+    from transpec3d.sim.specimens import scan_specimens
+
+    if scenes < 0 or lightings < 1:
+        raise TranspecError(f"need scenes >= 0 and lightings >= 1, got {scenes}, {lightings}")
+    if isinstance(rig_config, dict):
+        config = merge_sim_config(rig_config)
+    elif rig_config is not None:
+        config = load_sim_config(rig_config)
+    else:
+        config = default_sim_config()
+    rig = build_true_rig(config, scale)
+    root = _prepare_output(Path(out_dir))
+    lighting_ids = list(range(lightings))
+    if scene_files:
+        scene_list = [writer.read_scene_file(path, config, scene_id=f"scene_{i:03d}",
+                                             lightings=lighting_ids)
+                      for i, path in enumerate(scene_files)]
+    else:
+        scene_list = generate_scenes(scenes, seed, config, rig, lightings=lighting_ids)
+    result = SimResult(capture=root, rig=rig, scenes=scene_list)
+    total = 3 + len(scene_list)
+    done = 0
+
+    def step(message: str, stage: str, clock: float) -> None:
+        nonlocal done
+        done += 1
+        result.seconds[stage] = result.seconds.get(stage, 0.0) + time.perf_counter() - clock
+        if progress is not None:
+            progress(message, done, total)
+
+    clock = time.perf_counter()
+    writer.write_rig_truth(root, rig, camera3=camera3)
+    result.checkerboard_pairs = writer.write_checkerboards(
+        root, config, rig, np.random.default_rng([seed, 104729]))
+    if camera3:
+        writer.write_camera3_calibration(root, rig)
+    step("checkerboard pairs", "checkerboards", clock)
+
+    clock = time.perf_counter()
+    scans = scan_specimens(config, rig, seed)
+    writer.write_specimen_scans(root, scans)
+    step("specimen scans", "specimens", clock)
+
+    for index, scene in enumerate(scene_list):
+        clock = time.perf_counter()
+        result.counts[scene.id] = writer.write_scene(root, scene, index, config, rig, seed,
+                                                     camera3=camera3)
+        step(f"scene {scene.id}", "scenes", clock)
+
+    clock = time.perf_counter()
+    from transpec3d.sim.truth import write_truth_readme
+    write_truth_readme(root / "truth")
+    save_yaml(root / "capture.yaml", writer.capture_description(config, rig, scans))
+    step("capture.yaml", "capture", clock)
+    return result
+
+
+def _prepare_output(root: Path) -> Path:
+    """Create `root`, or clear the parts an earlier simulation wrote there."""
+    if root.exists() and not root.is_dir():
+        raise TranspecError(f"{root}: exists and is not a folder")
+    if root.is_dir() and any(root.iterdir()):
+        if not ((root / "capture.yaml").is_file() or (root / "truth" / "rig.yaml").is_file()):
+            raise TranspecError(f"{root}: folder is not empty and holds no earlier simulation; "
+                                "choose a new or empty folder")
+        for part in _OUTPUT_PARTS:
+            shutil.rmtree(root / part, ignore_errors=True)
+        (root / "capture.yaml").unlink(missing_ok=True)
+    root.mkdir(parents=True, exist_ok=True)
+    return root

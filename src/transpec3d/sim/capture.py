@@ -1,0 +1,223 @@
+"""Writing the parts of a simulated capture directory (DESIGN.md §6.1).
+
+Each function writes one part — ``capture.yaml``, the calibration scans, one scene with its
+truth — from the true rig and the configuration; :func:`transpec3d.pipeline.simulate.
+simulate_capture` calls them in order. Every file is written atomically, and nothing
+depends on the clock: the same seed gives byte-identical files.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from transpec3d.errors import InputError, TranspecError
+from transpec3d.io.image import write_image
+from transpec3d.io.ply import write_ply
+from transpec3d.io.yamlio import load_yaml, require, save_yaml
+from transpec3d.rig.rigfile import save_rig
+from transpec3d.sim.active_stereo import active_stereo_cloud
+from transpec3d.sim.catalog import catalog_item
+from transpec3d.sim.checkerboard import default_board_poses, render_checkerboard_views
+from transpec3d.sim.config import background_plane_wcs, volume_centre_wcs
+from transpec3d.sim.generator import SUB_CATEGORIES, TOP_CATEGORIES, make_background
+from transpec3d.sim.lighting import emitter_positions
+from transpec3d.sim.render import render_camera3, render_stereo_raw
+from transpec3d.sim.scene import Scene
+from transpec3d.sim.specimens import SpecimenScans
+from transpec3d.sim.thermal import scan_scene
+from transpec3d.sim.trace import pack_scene
+from transpec3d.sim.truth import scene_truth, write_truth
+
+CAPTURE_FORMAT_VERSION = 1
+BACKGROUND_TOLERANCE_MM = 1.0
+
+
+def capture_description(config: dict, rig, scans: SpecimenScans) -> dict:
+    """The content of ``capture.yaml`` for a simulated capture."""
+    spec, cal = config["specimens"], config["calibration"]
+    size = np.asarray(config["volume"]["size_mm"], dtype=float)
+    centre = volume_centre_wcs(config)
+    point, normal = background_plane_wcs(config)
+    face = spec["prism_size_mm"][:2]
+    return {
+        "format_version": CAPTURE_FORMAT_VERSION,
+        "rig_name": config["rig_name"],
+        "measuring_volume_wcs": {"min": centre - size / 2, "max": centre + size / 2},
+        "background": {"plane_wcs": [*normal, -float(normal @ point)],
+                       "tolerance_mm": BACKGROUND_TOLERANCE_MM},
+        "specimens": {
+            "ball_diameter_mm": spec["ball_diameter_mm"],
+            "hemisphere_diameter_mm": spec["hemisphere_diameter_mm"],
+            "hemisphere_centres_mm": spec["hemisphere_centres_mm"],
+            "prism_face_size_mm": face,
+            "sphere_bar": {"distance_mm": spec["sphere_bar_distance_mm"],
+                           "diameters_mm": spec["sphere_bar_diameters_mm"]},
+        },
+        "table": {
+            "specimen_angle_deg": float(rig.specimen_angle_deg),
+            "axis_scan_angles_deg": scans.axis_angles_deg,
+            "prism_steps": scans.prism_steps,
+        },
+        "stereo_calibration": {
+            "pattern": {"inner_corners": cal["board_inner_corners"],
+                        "square_mm": cal["board_square_mm"]},
+            "rect_size": list(rig.sensor2.rect_size),
+            "flags": int(rig.sensor2.flags),
+            "alpha": float(rig.sensor2.alpha),
+        },
+    }
+
+
+def write_rig_truth(root: Path, rig, *, camera3: bool) -> None:
+    """``truth/rig.yaml`` (without camera3 unless it is simulated)."""
+    save_rig(_folder(root / "truth") / "rig.yaml",
+             rig if camera3 else replace(rig, camera3=None))
+
+
+def write_checkerboards(root: Path, config: dict, rig, rng: np.random.Generator) -> int:
+    """``calibration/stereo/left_NNN.png``, ``right_NNN.png``; returns the number of pairs."""
+    cal = config["calibration"]
+    folder = _folder(root / "calibration" / "stereo")
+    poses = default_board_poses(cal["board_views"], config["sensor2"]["distance_mm"], rng,
+                                calib=rig.sensor2)
+    views = render_checkerboard_views(rig.sensor2, poses, tuple(cal["board_inner_corners"]),
+                                      cal["board_square_mm"],
+                                      supersample=cal["board_supersample"],
+                                      noise=cal["board_noise"], rng=rng)
+    for k, (left, right) in enumerate(views):
+        write_image(folder / f"left_{k:03d}.png", left)
+        write_image(folder / f"right_{k:03d}.png", right)
+    return len(views)
+
+
+def write_specimen_scans(root: Path, scans: SpecimenScans) -> None:
+    """The specimen clouds under ``calibration/`` (axis, angle, wcs, spherebar)."""
+    calibration = root / "calibration"
+    axis = _folder(calibration / "axis")
+    for k, scan in enumerate(scans.axis):
+        write_ply(axis / f"sphere_{k:02d}.ply", scan.ply_columns())
+    angle = _folder(calibration / "angle")
+    for k, scan in enumerate(scans.prism):
+        write_ply(angle / f"prism_{k}.ply", scan.ply_columns())
+    wcs = _folder(calibration / "wcs")
+    write_ply(wcs / "sensor1.ply", scans.wcs_sensor1.ply_columns())
+    write_ply(wcs / "sensor2.ply", _xyz(scans.wcs_sensor2))
+    bars = _folder(calibration / "spherebar")
+    for k, cloud in enumerate(scans.sphere_bars):
+        write_ply(bars / f"bar_{k:02d}.ply", _xyz(cloud))
+
+
+def write_camera3_calibration(root: Path, rig) -> None:
+    """``calibration/camera3.yaml``: camera3's K, D, size and pose in frame s."""
+    camera = rig.camera3
+    save_yaml(_folder(root / "calibration") / "camera3.yaml",
+              {"K": camera.K, "D": camera.D, "size": list(camera.size),
+               "T_s_to_cam3": camera.T_s_to_cam3})
+
+
+def write_scene(root: Path, scene: Scene, index: int, config: dict, rig, seed: int, *,
+                camera3: bool) -> dict:
+    """One scene: ``scenes/<id>/`` (scene.yaml, sensor1.ply, sensor2 images, active-stereo
+    cloud, camera3.png) and ``truth/scenes/<id>/``.
+
+    Every random part draws from its own generator seeded by ``(seed, index, part)``.
+
+    Returns
+    -------
+    dict
+        Counts for the summary: sensor1 points, sensor2 cloud points, lightings.
+    """
+    def rng(part: int) -> np.random.Generator:
+        return np.random.default_rng([seed, index, part])
+
+    folder = _folder(root / "scenes" / scene.id)
+    save_yaml(folder / "scene.yaml", scene_description(scene))
+    scan = scan_scene(scene, rig, config, rng(1))
+    write_ply(folder / "sensor1.ply", scan.ply_columns())
+    packed = pack_scene(scene, scene.table_angle_deg, rig)
+    emitters = emitter_positions(len(scene.lightings), rig, rng(2))
+    pairs = render_stereo_raw(packed, rig, emitters, rng=rng(3))
+    images = _folder(folder / "sensor2")
+    for k, (left, right) in zip(scene.lightings, pairs, strict=True):
+        write_image(images / f"left_{k:02d}.png", left)
+        write_image(images / f"right_{k:02d}.png", right)
+    cloud = active_stereo_cloud(packed, rig, rng=rng(4),
+                                step=config["calibration"]["active_stereo_step"])
+    write_ply(folder / "sensor2_cloud.ply", _xyz(cloud))
+    if camera3:
+        write_image(folder / "camera3.png", render_camera3(packed, rig, rng(5)))
+    write_truth(_folder(root / "truth" / "scenes" / scene.id),
+                scene_truth(packed, rig, camera3=camera3))
+    return {"sensor1_points": len(scan.points), "sensor2_points": len(cloud),
+            "lightings": len(pairs)}
+
+
+def scene_description(scene: Scene) -> dict:
+    """The content of ``scene.yaml``; object poses are recorded so the scene can be
+    simulated again (:func:`read_scene_file`)."""
+    return {
+        "table_angle_deg": float(scene.table_angle_deg),
+        "objects": [{"id": obj.id, "name": obj.name, "material": obj.material.kind,
+                     "pose_wcs": obj.pose} for obj in scene.objects],
+        "category": dict(scene.category),
+        "lightings": list(scene.lightings),
+    }
+
+
+def read_scene_file(path: str | os.PathLike, config: dict, *, scene_id: str,
+                    lightings) -> Scene:
+    """A scene from a ``scene.yaml`` whose objects are catalog ids with poses.
+
+    ``objects: [{id: obj_012, pose_wcs: 4x4}]`` (the pose at table angle 0; name and
+    material, when present, must match the catalog), ``table_angle_deg`` and optional
+    ``category``. The lightings come from the simulation.
+
+    Raises
+    ------
+    InputError
+        Naming the file and the key: missing, of the wrong type, an unknown catalog id, a
+        pose that is not rigid, a category outside the known ones.
+    """
+    data = load_yaml(path)
+    angle = require(data, "table_angle_deg", float, path)
+    entries = require(data, "objects", list, path)
+    objects = []
+    for k, entry in enumerate(entries):
+        where = f"objects[{k}]"
+        object_id = require(entry, "id", str, path, where=where)
+        try:
+            item = catalog_item(object_id)
+        except TranspecError as error:
+            raise InputError(path, f"{where}.id: {error}") from None
+        for key, expected in (("name", item.object.name), ("material", item.kind)):
+            if key in entry and entry[key] != expected:
+                raise InputError(path, f"{where}.{key}: catalog object {object_id} is "
+                                       f"{expected!r}, not {entry[key]!r}")
+        pose = require(entry, "pose_wcs", (4, 4), path, where=where)
+        try:
+            objects.append(item.object.placed(pose))
+        except TranspecError as error:
+            raise InputError(path, f"{where}.pose_wcs: {error}") from None
+    category = data.get("category") or {}
+    if category and (not isinstance(category, dict)
+                     or category.get("top") not in TOP_CATEGORIES
+                     or category.get("sub") not in SUB_CATEGORIES):
+        raise InputError(path, f"category: expected {{top: {'|'.join(TOP_CATEGORIES)}, "
+                               f"sub: {'|'.join(SUB_CATEGORIES)}}}, got {category!r}")
+    return Scene(id=scene_id, objects=objects, background=make_background(config),
+                 table_angle_deg=angle, category=dict(category),
+                 lightings=[int(k) for k in lightings])
+
+
+def _xyz(points: np.ndarray) -> dict[str, np.ndarray]:
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    return {"x": points[:, 0], "y": points[:, 1], "z": points[:, 2]}
+
+
+def _folder(path: Path) -> Path:
+    path.mkdir(parents=True, exist_ok=True)
+    return path
