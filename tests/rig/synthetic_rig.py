@@ -212,13 +212,21 @@ class TrueRig:
         centre = apply_transform(self.T_wcs_to_gt, self.axis_point)
         return scan(surfaces, centre, 60.0, count, rng)
 
-    def scan_sphere_bar(self, centre_s, direction_s, rng, count=250000):
-        """A sphere bar in sensor2's frame, as sensor2 measures it (lengths / scale)."""
+    def scan_sphere_bar(self, centre_s, direction_s, rng, count=250000, rod=True):
+        """A sphere bar in sensor2's frame, as sensor2 measures it (lengths / scale).
+
+        The rod joining the spheres is a string of 3 mm beads (a bumpy cylinder): it links
+        the spheres into one connected component, as a real bar does.
+        """
+        centre_s = np.asarray(centre_s, float)
         direction_s = np.asarray(direction_s, float) / np.linalg.norm(direction_s)
         half = BAR["distance_mm"] / 2 * direction_s
-        spheres = [Sphere(np.asarray(centre_s, float) - half, BAR["diameters_mm"][0] / 2),
-                   Sphere(np.asarray(centre_s, float) + half, BAR["diameters_mm"][1] / 2)]
-        points = scan(spheres, np.asarray(centre_s, float), 60.0, count, rng)
+        spheres = [Sphere(centre_s - half, BAR["diameters_mm"][0] / 2),
+                   Sphere(centre_s + half, BAR["diameters_mm"][1] / 2)]
+        if rod:
+            beads = np.arange(-44.0, 45.0, 2.0)
+            spheres += [Sphere(centre_s + t * direction_s, 3.0) for t in beads]
+        points = scan(spheres, centre_s, 60.0, count, rng)
         return points / self.sensor2_scale
 
 

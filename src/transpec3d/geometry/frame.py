@@ -80,7 +80,7 @@ def layout_asymmetry(nominal: np.ndarray) -> float:
 
 
 def match_centres(fitted: np.ndarray, nominal: np.ndarray, *, tolerance: float = 1.0,
-                  min_asymmetry: float = 1.0) -> CentreMatch:
+                  min_asymmetry: float = 0.3) -> CentreMatch:
     """Choose and order four of the fitted centres to match the nominal layout.
 
     Parameters
@@ -94,7 +94,8 @@ def match_centres(fitted: np.ndarray, nominal: np.ndarray, *, tolerance: float =
     min_asymmetry : float
         The nominal layout must differ by at least this RMS (mm) from each of its
         relabellings (:func:`layout_asymmetry`), and the runner-up assignment must be
-        worse than the best one by as much; otherwise the match is ambiguous.
+        worse than the best one by as much; otherwise the match is ambiguous. Fitted
+        centres are good to micrometres, so 0.3 mm leaves a wide margin.
 
     Raises
     ------

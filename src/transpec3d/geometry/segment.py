@@ -6,9 +6,10 @@ Strategy, robust to a background plane, a base plate and scattered outliers:
    plane still holds a large share of the remaining points;
 2. split the rest into connected components on a k-d tree (neighbours closer than a few
    times the typical point spacing, :func:`connected_components`);
-3. in every component large enough, find spheres by RANSAC one after the other and keep
-   those whose radius is within a tolerance of the nominal radius; a component that holds
-   two spheres joined by something else (a sphere bar's rod) yields both.
+3. in every component large enough, find spheres one after the other by RANSAC with the
+   nominal radius, refit each with a free radius and keep those whose radius is within a
+   tolerance of the nominal one; a component that holds two spheres joined by something
+   else (a sphere bar's rod) yields both.
 """
 
 from __future__ import annotations
@@ -202,20 +203,32 @@ def segment_spheres(points: np.ndarray, radius: float, *, fit_threshold: float,
 
 
 def _spheres_in(points, component, radius, threshold, tolerance, min_points, seed):
-    """Spheres found one after the other in one component (indices into `points`)."""
+    """Spheres found one after the other in one component (indices into `points`).
+
+    Each search is a RANSAC fit with the radius fixed to the nominal one, so that other
+    shapes in the component (a rod, a plate edge) cannot win; the sphere is then refitted
+    with a free radius on the points near it and accepted if that radius is nominal.
+    """
     found = []
     left = component
     for attempt in range(_MAX_SPHERES_PER_COMPONENT):
         if len(left) < min_points:
             break
         try:
-            sphere = fit_sphere(points[left], ransac_threshold=threshold, seed=seed + attempt)
+            fixed = fit_sphere(points[left], radius=radius, ransac_threshold=threshold,
+                               seed=seed + attempt)
+            near = left[np.abs(_distances_to(fixed, points[left])) <= threshold + tolerance]
+            sphere = fit_sphere(points[near], ransac_threshold=threshold, seed=seed + attempt)
         except TranspecError:
             break
         if sphere.inlier_count < min_points or abs(sphere.radius - radius) > tolerance:
             break
         mask = np.zeros(len(points), dtype=bool)
-        mask[left[sphere.inliers]] = True
+        mask[near[sphere.inliers]] = True
         found.append(SphereFit(sphere.centre, sphere.radius, sphere.residuals, mask))
-        left = left[~sphere.inliers]
+        left = np.setdiff1d(left, near[sphere.inliers], assume_unique=True)
     return found
+
+
+def _distances_to(sphere: SphereFit, points: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(points - sphere.centre, axis=1) - sphere.radius
