@@ -18,7 +18,7 @@ from transpec3d.stereo.calibration import rectify_calibration
 
 INNER_CORNERS = (9, 6)  # odd x even: no half-turn symmetry
 SQUARE_MM = 20.0
-BOARD_DISTANCE_MM = 500.0
+BOARD_DISTANCE_MM = 650.0
 
 
 def true_parameters(scale: float = 1.0) -> dict:
