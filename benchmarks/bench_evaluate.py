@@ -5,7 +5,8 @@ temporary folder, then prints the median over several runs of:
 
 - evaluating the SGBM baseline at half resolution (target <= 120 s),
 - scoring a given predictions folder (half-resolution PFM files) at half resolution
-  (target <= 10 s).
+  (target <= 10 s),
+- for information, scoring full-resolution predictions at full resolution.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from transpec3d.pipeline.evaluate import evaluate_dataset
 N_SCENES = 20
 SIZE = (1680, 1304)
 RUNS = 3
-TARGETS_S = {"sgbm": 120.0, "predictions": 10.0}
+TARGETS_S = {"sgbm": 120.0, "predictions": 10.0, "full-res predictions": None}
 
 
 def median_s(function, runs: int = RUNS) -> float:
@@ -38,10 +39,10 @@ def median_s(function, runs: int = RUNS) -> float:
     return statistics.median(times)
 
 
-def write_predictions(root: Path, folder: Path) -> None:
+def write_predictions(root: Path, folder: Path, factor: int) -> None:
     rng = np.random.default_rng(5)
     for entry in layout.read_manifest(root).scenes:
-        gt = read_pfm(layout.scene_dir(root, entry.id) / "disp0GT.pfm")[::2, ::2] / 2
+        gt = read_pfm(layout.scene_dir(root, entry.id) / "disp0GT.pfm")[::factor, ::factor] / factor
         (folder / "scenes" / entry.id).mkdir(parents=True)
         for k in entry.lightings:
             pred = gt + rng.normal(0, 0.5, gt.shape)
@@ -54,19 +55,23 @@ def main() -> int:
         root = Path(tmp) / "dataset"
         start = time.perf_counter()
         write_random_dot_dataset(root, n_scenes=N_SCENES, size=SIZE, lightings=1)
-        write_predictions(root, Path(tmp) / "predictions")
+        write_predictions(root, Path(tmp) / "predictions", 2)
+        write_predictions(root, Path(tmp) / "predictions_full", 1)
         print(f"built {N_SCENES} scenes at {SIZE[0]}x{SIZE[1]} in {time.perf_counter() - start:.1f} s")
         timings = {
             "sgbm": median_s(lambda: evaluate_dataset(root, method="sgbm", resolution="half")),
             "predictions": median_s(lambda: evaluate_dataset(root, predictions=Path(tmp) / "predictions",
                                                              resolution="half")),
+            "full-res predictions": median_s(lambda: evaluate_dataset(root, predictions=Path(tmp) / "predictions_full")),
         }
     failed = False
     for name, seconds in timings.items():
-        ok = seconds <= TARGETS_S[name]
+        target = TARGETS_S[name]
+        ok = target is None or seconds <= target
         failed |= not ok
-        print(f"evaluate {name:<12} half resolution, {N_SCENES} scenes: median {seconds:6.2f} s "
-              f"(target <= {TARGETS_S[name]:.0f} s) {'ok' if ok else 'TOO SLOW'}")
+        verdict = "(no target)" if target is None else f"(target <= {target:.0f} s) {'ok' if ok else 'TOO SLOW'}"
+        resolution = "full" if name.startswith("full") else "half"
+        print(f"evaluate {name:<21} {resolution} resolution, {N_SCENES} scenes: median {seconds:6.2f} s {verdict}")
     return 1 if failed else 0
 
 

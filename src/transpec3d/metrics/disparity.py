@@ -28,7 +28,8 @@ Missing predictions (NaN / inf) follow one policy of :data:`MISSING_POLICIES`:
 Pooling: :class:`ErrorStats` holds sums and counts that add up over images, so pooled
 ("over all pixels") figures are exact, except the pooled quantiles, which come from a
 histogram of ``e`` with bins of :data:`HISTOGRAM_BIN` px (the upper edge of the bin is
-reported). Per-image quantiles are exact.
+reported). Per-image quantiles are exact. The bad-t counts are read off the same histogram,
+exactly, since every threshold is a bin edge.
 """
 
 from __future__ import annotations
@@ -174,7 +175,8 @@ class ErrorStats:
     n_bad : ndarray, shape (len(BAD_THRESHOLDS),), int64
     n_d1 : int
     histogram : ndarray, shape (HISTOGRAM_MAX / HISTOGRAM_BIN + 1,), int64
-        Counts of ``e`` per bin; the last bin holds ``e >= HISTOGRAM_MAX`` and +inf.
+        Counts of ``e`` per bin ``(k, k + 1] * HISTOGRAM_BIN`` (bin 0 includes 0); the last
+        bin holds ``e > HISTOGRAM_MAX`` and +inf.
     """
 
     n_gt: int
@@ -211,20 +213,19 @@ class ErrorStats:
 
     @classmethod
     def _from_scored(cls, e: np.ndarray, d_gt: np.ndarray, n_gt: int, n_predicted: int) -> ErrorStats:
-        finite = np.isfinite(e)
-        e_finite = e[finite]
-        bins = np.minimum(np.floor(np.where(finite, e, HISTOGRAM_MAX) * (1 / HISTOGRAM_BIN)), _N_BINS)
-        return cls(
-            n_gt=n_gt,
-            n_predicted=n_predicted,
-            n_scored=int(e.size),
-            n_finite=int(e_finite.size),
-            sum_abs=float(e_finite.sum()),
-            sum_sq=float(np.dot(e_finite, e_finite)),
-            n_bad=np.array([np.count_nonzero(e > t) for t in BAD_THRESHOLDS], np.int64),
-            n_d1=int(np.count_nonzero((e > D1_ABSOLUTE_PX) & (e > D1_RELATIVE * np.abs(d_gt)))),
-            histogram=np.bincount(bins.astype(np.int64), minlength=_N_BINS + 1),
-        )
+        # Right-closed bins ((k-1)/64, k/64], bin 0 holding 0 too: every threshold is a bin
+        # edge (a multiple of 1/64), so bad-t counts come exactly from the histogram.
+        # Scaling by a power of two is exact; +inf and e > HISTOGRAM_MAX land in the last bin.
+        bins = np.clip(np.ceil(e * (1 / HISTOGRAM_BIN)) - 1, 0, _N_BINS).astype(np.intp)
+        histogram = np.bincount(bins, minlength=_N_BINS + 1)
+        at_most = np.cumsum(histogram)
+        n_bad = np.array([e.size - at_most[_threshold_bin(t)] for t in BAD_THRESHOLDS], np.int64)
+        large = e > D1_ABSOLUTE_PX
+        n_d1 = int(np.count_nonzero(e[large] > D1_RELATIVE * np.abs(d_gt[large])))
+        e_finite = e if histogram[_N_BINS] == 0 else e[np.isfinite(e)]
+        return cls(n_gt=n_gt, n_predicted=n_predicted, n_scored=int(e.size), n_finite=int(e_finite.size),
+                   sum_abs=float(e_finite.sum()), sum_sq=float(np.dot(e_finite, e_finite)),
+                   n_bad=n_bad, n_d1=n_d1, histogram=histogram)
 
     def __add__(self, other: ErrorStats) -> ErrorStats:
         return ErrorStats(
@@ -333,6 +334,14 @@ def mean_over_images(per_image: list[dict[str, float]]) -> dict[str, float]:
         values = [m[name] for m in used if not math.isnan(m[name])]
         out[name] = float(np.mean(values)) if values else math.nan
     return out
+
+
+def _threshold_bin(threshold: float) -> int:
+    """Last histogram bin whose values are all <= `threshold` (a multiple of the bin width)."""
+    edge = threshold / HISTOGRAM_BIN
+    if not edge.is_integer():
+        raise ValueError(f"threshold {threshold} is not a multiple of {HISTOGRAM_BIN}")
+    return int(edge) - 1
 
 
 def _percent(count: int, total: int) -> float:

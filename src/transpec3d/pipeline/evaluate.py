@@ -39,7 +39,12 @@ from transpec3d import __version__
 from transpec3d.dataset import layout
 from transpec3d.errors import InputError, TranspecError
 from transpec3d.io.atomic import write_text_atomic
+from transpec3d.io.image import read_image
+from transpec3d.io.npyio import read_npy
+from transpec3d.io.pfm import read_pfm
+from transpec3d.io.png16 import read_kitti_png, read_png16
 from transpec3d.metrics import disparity as metrics
+from transpec3d.stereo import matching
 
 RESOLUTIONS = {"full": 1, "half": 2, "quarter": 4}
 PREDICTION_SUFFIXES = (".pfm", ".npy", ".png")
@@ -85,8 +90,6 @@ def evaluate_dataset(root: str | os.PathLike, *, method: str | None = None,
         Bad arguments, an unknown split, a missing scene prediction, a prediction of the wrong
         size or without any finite value.
     """
-    from transpec3d.stereo import matching
-
     root = Path(root)
     if (method is None) == (predictions is None):
         raise TranspecError("give exactly one of a method (sgbm, bm) and a predictions folder")
@@ -123,19 +126,13 @@ def evaluate_dataset(root: str | os.PathLike, *, method: str | None = None,
                 pred, parameters = _read_prediction_for(source, truth, resolution, png_scale), None
             seconds = time.perf_counter() - t0
             errors, predicted = metrics.pixel_errors(truth["gt"], pred, missing)
-            # Score on the valid pixels only, compacted once: regions are masks over them.
-            valid = truth["valid"]
-            valid_errors, valid_predicted = errors[valid], predicted[valid]
             record = {"scene": entry.id, "lighting": lighting, "split": entry.split,
                       "category": entry.category, "seconds": seconds, "regions": {}}
             if parameters is not None:
                 record["parameters"] = parameters
             if source is not None:
                 record["prediction"] = str(source)
-            for region, mask in truth["regions"].items():
-                stats, scores = metrics.region_scores(valid_errors, truth["valid_gt"], valid_predicted, mask)
-                if stats.n_gt == 0:
-                    continue
+            for region, (stats, scores) in _score_regions(errors, predicted, truth).items():
                 record["regions"][region] = scores
                 for key in _group_keys(entry):
                     cell = groups[(*key, region)]
@@ -201,10 +198,6 @@ def read_disparity(path: str | os.PathLike, png_scale: float | None = None) -> n
     PNG: grey + alpha with the ``transpec3d:scale`` chunk (or `png_scale`), or plain 16-bit
     grey in KITTI's convention (d × 256, 0 invalid).
     """
-    from transpec3d.io.npyio import read_npy
-    from transpec3d.io.pfm import read_pfm
-    from transpec3d.io.png16 import read_kitti_png, read_png16
-
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".pfm":
@@ -296,8 +289,6 @@ def _select_scenes(manifest: layout.Manifest, split: str | None, root: Path) -> 
 
 
 def _load_truth(root: Path, entry: layout.SceneEntry, factor: int) -> dict:
-    from transpec3d.io.image import read_image
-
     folder = layout.scene_dir(root, entry.id)
     gt_path = folder / "disp0GT.pfm"
     gt = read_disparity(gt_path)
@@ -309,7 +300,7 @@ def _load_truth(root: Path, entry: layout.SceneEntry, factor: int) -> dict:
     regions: dict[str, np.ndarray | None] = {"all": None}
     materials_path = folder / "materials0.png"
     if materials_path.is_file():
-        materials = _read_label(materials_path, full_shape, read_image)[::factor, ::factor]
+        materials = _read_label(materials_path, full_shape)[::factor, ::factor]
         regions["ToM"] = np.isin(materials, list(layout.TOM_CODES))
         regions["other"] = np.isin(materials, list(layout.OTHER_CODES))
         for code in sorted(layout.TOM_CODES):  # "other" is the one diffuse code already
@@ -322,13 +313,26 @@ def _load_truth(root: Path, entry: layout.SceneEntry, factor: int) -> dict:
             "folder": folder}
 
 
-def _read_label(path: Path, shape: tuple[int, int], read_image) -> np.ndarray:
+def _read_label(path: Path, shape: tuple[int, int]) -> np.ndarray:
     label = read_image(path)
     if label.ndim == 3:
         label = label[:, :, 0]
     if label.shape != shape:
         raise InputError(path, f"is {_size(label)} but the ground truth is {_size(np.empty(shape))}")
     return label
+
+
+def _score_regions(errors: np.ndarray, predicted: np.ndarray, truth: dict) -> dict:
+    """Region name -> (ErrorStats, metrics) of one image, for the regions with ground truth."""
+    # Compact the valid pixels once; the region masks of `truth` are over them.
+    valid = truth["valid"]
+    valid_errors, valid_predicted = errors[valid], predicted[valid]
+    scored = {}
+    for region, mask in truth["regions"].items():
+        stats, scores = metrics.region_scores(valid_errors, truth["valid_gt"], valid_predicted, mask)
+        if stats.n_gt:
+            scored[region] = (stats, scores)
+    return scored
 
 
 def _group_keys(entry: layout.SceneEntry) -> list[tuple[str, str]]:
@@ -348,9 +352,6 @@ def _group_order(item) -> tuple:
 
 def _run_builtin(root: Path, entry: layout.SceneEntry, lighting: int, method: str, factor: int,
                  calib: layout.MiddleburyCalib | None) -> tuple[np.ndarray, dict]:
-    from transpec3d.io.image import read_image
-    from transpec3d.stereo import matching
-
     folder = layout.scene_dir(root, entry.id)
     if calib is None:
         raise InputError(folder / "calib.txt", f"{method} needs calib.txt for its disparity search range")

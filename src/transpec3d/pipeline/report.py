@@ -148,7 +148,7 @@ def _category_table(manifest: layout.Manifest) -> dict:
 def _split_table(manifest: layout.Manifest) -> dict:
     tops = sorted({e.category.get("top", "unknown") for e in manifest.scenes})
     splits = sorted({e.split or "unassigned" for e in manifest.scenes},
-                    key=lambda s: (["train", "val", "test"] + [s]).index(s))
+                    key=lambda s: ((["train", "val", "test"] + [s]).index(s), s))
     rows = []
     for split in splits:
         chosen = [e for e in manifest.scenes if (e.split or "unassigned") == split]
