@@ -8,3 +8,4 @@ from transpec3d.cli import split  # noqa: F401
 from transpec3d.cli import report  # noqa: F401
 from transpec3d.cli import project  # noqa: F401
 from transpec3d.cli import demo  # noqa: F401
+from transpec3d.cli import simulate  # noqa: F401

@@ -99,6 +99,7 @@ _DEFAULTS: dict[str, Any] = {
         "board_supersample": 2,
         "board_noise": 1.0,
         "active_stereo_step": 2,
+        "specimen_stereo_step": 2,
     },
     "background": {
         "distance_mm": 150.0,
@@ -327,7 +328,8 @@ _POSITIVE = ("volume.size_mm", "sensor1.raster_size", "sensor1.focal_px", "senso
              "specimens.prism_size_mm", "specimens.sphere_bar_distance_mm",
              "specimens.sphere_bar_diameters_mm", "calibration.board_inner_corners",
              "calibration.board_square_mm", "calibration.board_views",
-             "calibration.board_supersample", "calibration.active_stereo_step")
+             "calibration.board_supersample", "calibration.active_stereo_step",
+             "calibration.specimen_stereo_step")
 _UNIT_INTERVAL = ("sensor1.dropout_fraction", "background.albedo")
 
 

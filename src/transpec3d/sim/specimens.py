@@ -9,7 +9,10 @@
   α = 0 (gt frame) and by sensor2's active-stereo model at α_S (frame s).
 - **Sphere bar** (two spheres on a rod) in a few poses in front of sensor2 (frame s).
 
-Every sensor1 scan sees the lab-fixed background plane as well, as a real scan would.
+Every scan sees the lab-fixed background plane as well, as a real scan would. Sensor2's
+clouds are in millimetres and do not depend on the image size, so they are simulated with
+the full-resolution cameras whatever ``--scale`` is: the calibration then finds enough
+points on every sphere even in quick, small-scale runs.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from transpec3d.geometry.transform import invert_transform, make_transform, rota
 from transpec3d.rig.chain import table_motion
 from transpec3d.sim.active_stereo import active_stereo_cloud
 from transpec3d.sim.catalog import BOROSILICATE
-from transpec3d.sim.config import look_at, sensor1_pose, volume_centre_wcs
+from transpec3d.sim.config import build_true_rig, look_at, sensor1_pose, volume_centre_wcs
 from transpec3d.sim.generator import make_background
 from transpec3d.sim.scene import Material, SceneObject, box, cylinder_wall, sphere
 from transpec3d.sim.thermal import ThermalScan, scan_packed
@@ -156,13 +159,14 @@ def scan_specimens(config: dict, rig, seed: int) -> SpecimenScans:
     prism_scans = (thermal([block], 0.0, (2, 0)), thermal([block], delta, (2, 1)))
     specimen = hemisphere_specimen(config)
     wcs_sensor1 = thermal([specimen], 0.0, (3, 0))
-    step = config["calibration"]["active_stereo_step"]
+    step = config["calibration"]["specimen_stereo_step"]
+    full_size_rig = build_true_rig(config)
     motion_s = table_motion(axis.point, axis.direction, rig.specimen_angle_deg)
     wcs_sensor2 = active_stereo_cloud(
         pack_objects([specimen], background, motion_s, table_angle_deg=rig.specimen_angle_deg),
-        rig, rng=rng(3, 1), step=step)
+        full_size_rig, rng=rng(3, 1), step=step)
     bars = [active_stereo_cloud(pack_objects([sphere_bar(config, pose)], background, np.eye(4)),
-                                rig, rng=rng(4, k), step=step)
+                                full_size_rig, rng=rng(4, k), step=step)
             for k, pose in enumerate(sphere_bar_poses(config, rng(4)))]
     return SpecimenScans(axis_angles_deg=angles, axis=axis_scans, prism=prism_scans,
                          prism_steps=int(round(delta * rig.steps_per_degree)),

@@ -1,0 +1,52 @@
+"""``transpec3d simulate``: a virtual capture directory with known truth."""
+
+from __future__ import annotations
+
+import click
+
+from transpec3d.cli import cli
+
+
+@cli.command("simulate")
+@click.argument("out", type=click.Path(file_okay=False))
+@click.option("--scenes", type=click.IntRange(min=0), default=4, show_default=True,
+              help="Number of random scenes (cycling through the eight categories).")
+@click.option("--lightings", type=click.IntRange(min=1), default=6, show_default=True,
+              help="Stereo pairs (emitter positions) per scene.")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Seed; the same seed gives byte-identical files.")
+@click.option("--rig", "rig_file", type=click.Path(dir_okay=False),
+              help="YAML file overriding parts of the default virtual rig.")
+@click.option("--scale", type=click.FloatRange(min=0.05, max=2.0), default=1.0,
+              show_default=True, help="Factor on every image size and focal length.")
+@click.option("--camera3", is_flag=True, help="Also simulate the optional mono camera3.")
+@click.option("--scene", "scene_files", multiple=True, type=click.Path(dir_okay=False),
+              help="scene.yaml with catalog objects and poses to simulate instead of random "
+                   "scenes (repeatable).")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def simulate_command(out, scenes, lightings, seed, rig_file, scale, camera3, scene_files, quiet):
+    """Write a simulated capture (calibration scans, scenes, truth/) to OUT."""
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from transpec3d.pipeline.simulate import simulate_capture
+
+    with Progress(console=Console(stderr=True), disable=quiet, transient=True) as bar:
+        task = bar.add_task("simulating the rig", total=None)
+
+        def progress(message, done, total):
+            bar.update(task, completed=done, total=total, description=message)
+
+        result = simulate_capture(out, scenes=scenes, lightings=lightings, seed=seed,
+                                  rig_config=rig_file, scale=scale, camera3=camera3,
+                                  scene_files=scene_files, progress=progress)
+    points = sum(c["sensor1_points"] for c in result.counts.values())
+    click.echo(f"simulated {len(result.scenes)} scene(s) x {lightings} lighting(s), "
+               f"{result.checkerboard_pairs} checkerboard pairs, {points} sensor1 points "
+               f"-> {result.capture}")
+    calib = result.rig.sensor2
+    click.echo(f"true rig: delta alpha {result.rig.delta_alpha_deg:.3f} deg, sensor2 raw "
+               f"{calib.raw_size[0]}x{calib.raw_size[1]}, rectified "
+               f"{calib.rect_size[0]}x{calib.rect_size[1]}, f {calib.focal:.1f} px, "
+               f"B {calib.baseline:.1f} mm, doffs {calib.doffs:.1f} px")
+    click.echo("seconds: " + ", ".join(f"{k} {v:.1f}" for k, v in result.seconds.items()))
