@@ -160,10 +160,8 @@ def _pick(values: dict, name: str):
 def _matrix(value, shape: tuple[int, ...], name: str) -> np.ndarray:
     """`value` as a finite float array of `shape`; a flat list of the right length is
     taken row major, a ``{rows, cols, data}`` mapping as OpenCV writes matrices."""
-    if isinstance(value, dict) and {"rows", "cols", "data"} <= set(value):
-        value = value["data"]
     try:
-        array = np.asarray(value, dtype=float)
+        array = np.asarray(_matrix_data(value), dtype=float)
     except (TypeError, ValueError):
         raise TranspecError(f"{name}: expected numbers, got {value!r}") from None
     if array.size == int(np.prod(shape)) and array.ndim <= 2:
@@ -177,6 +175,14 @@ def _matrix(value, shape: tuple[int, ...], name: str) -> np.ndarray:
     return array
 
 
+def _matrix_data(value):
+    """The numbers of a ``{rows, cols, data}`` mapping (OpenCV's matrix layout), else
+    `value` itself."""
+    if isinstance(value, dict) and {"rows", "cols", "data"} <= set(value):
+        return value["data"]
+    return value
+
+
 def _camera_matrix(value, name: str) -> np.ndarray:
     K = _matrix(value, (3, 3), name)
     if (K[0, 0] <= 0 or K[1, 1] <= 0 or np.any(K[1:, 0] != 0) or K[2, 1] != 0
@@ -188,7 +194,7 @@ def _camera_matrix(value, name: str) -> np.ndarray:
 
 def _distortion(value, name: str) -> np.ndarray:
     try:
-        D = np.asarray(value, dtype=float).reshape(-1)
+        D = np.asarray(_matrix_data(value), dtype=float).reshape(-1)
     except (TypeError, ValueError):
         raise TranspecError(f"{name}: expected distortion coefficients, got {value!r}") from None
     if D.size not in _DISTORTION_LENGTHS:
@@ -217,8 +223,14 @@ def _read_storage(path: str) -> dict:
     """Every top-level node of an OpenCV FileStorage file, as arrays or nested lists."""
     try:
         storage = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
-    except cv2.error as error:
-        raise InputError(path, f"not a readable OpenCV FileStorage file ({error.err})") from None
+    except (cv2.error, SystemError) as error:
+        # OpenCV's parser raises cv2.error (the Python binding wraps it in SystemError);
+        # its `func` field holds "file(line): problem" for syntax errors.
+        cause = error if isinstance(error, cv2.error) else (error.__cause__ or error)
+        detail = ": ".join(str(part) for part in (getattr(cause, "err", None),
+                                                  getattr(cause, "func", None)) if part)
+        detail = detail or str(cause)
+        raise InputError(path, f"not a readable OpenCV FileStorage file ({detail})") from None
     try:
         if not storage.isOpened():
             raise InputError(path, "not a readable OpenCV FileStorage file")
