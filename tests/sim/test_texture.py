@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from transpec3d.sim.texture import gradient_noise, solid_texture
+from transpec3d.sim.texture import LATTICE_PERIOD, _seed_shift, gradient_noise, solid_texture
 
 
 @njit(cache=True)
@@ -30,11 +30,16 @@ def _radial_power(image):
     return band
 
 
-def test_noise_vanishes_on_the_lattice_and_is_deterministic():
-    for point in [(0, 0, 0), (3, -2, 7), (-5, 11, -1)]:
-        assert gradient_noise(*map(float, point), 4) == 0.0
+def test_noise_vanishes_on_the_shifted_lattice_and_is_deterministic():
+    seed = 4
+    shift = [_seed_shift(seed, axis) for axis in range(3)]
+    for corner in [(0, 0, 0), (3, -2, 7), (-5, 11, -1)]:
+        point = [c - s for c, s in zip(corner, shift)]
+        assert gradient_noise(*point, seed) == pytest.approx(0.0, abs=1e-9)
     assert gradient_noise(0.3, 1.7, -2.2, 9) == gradient_noise(0.3, 1.7, -2.2, 9)
     assert gradient_noise(0.3, 1.7, -2.2, 9) != gradient_noise(0.3, 1.7, -2.2, 10)
+    assert gradient_noise(0.3 + LATTICE_PERIOD, 1.7, -2.2, 9) == pytest.approx(
+        gradient_noise(0.3, 1.7, -2.2, 9), abs=1e-9)
 
 
 def test_texture_range_mean_and_contrast():

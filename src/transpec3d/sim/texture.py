@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 MAX_OCTAVES = 6
@@ -25,32 +26,28 @@ COARSE_OCTAVES = 2               # octaves coarser than scale_mm
 FULL_OCTAVE_PX = 4.0
 MIN_OCTAVE_PX = 2.0
 CONTRAST_GAIN = 2.2
+LATTICE_PERIOD = 256             # the noise repeats after this many cells
+
+# Perlin's construction: a fixed permutation of the lattice (doubled to skip a modulo) picks
+# one of 16 gradients (the 12 cube edges, four of them twice) per lattice corner. A seed
+# shifts the lattice, which gives an independent-looking window into the same pattern.
+_PERMUTATION = np.tile(np.random.default_rng(20231016).permutation(LATTICE_PERIOD), 2)
+_GRADIENTS = np.array([[1, 1, 0], [-1, 1, 0], [1, -1, 0], [-1, -1, 0],
+                       [1, 0, 1], [-1, 0, 1], [1, 0, -1], [-1, 0, -1],
+                       [0, 1, 1], [0, -1, 1], [0, 1, -1], [0, -1, -1],
+                       [1, 1, 0], [0, -1, 1], [-1, 1, 0], [0, -1, -1]], dtype=np.float64)
 _MASK32 = 0xFFFFFFFF
 
 
 @njit(cache=True, fastmath=True)
-def _hash(ix, iy, iz, seed):
-    """32-bit integer hash of a lattice corner and a seed (non-negative int)."""
-    h = (ix * 73856093 + iy * 19349663 + iz * 83492791 + seed * 2654435761) & _MASK32
+def _seed_shift(seed, axis):
+    """Lattice shift (cells) of a seed along one axis: an integer hash plus a fraction, so
+    the lattice zeros of different seeds do not coincide."""
+    h = (seed * 73856093 + axis * 19349663 + 83492791) & _MASK32
     h = (((h >> 16) ^ h) * 0x45D9F3B) & _MASK32
-    return (h >> 16) ^ h
-
-
-@njit(cache=True, fastmath=True)
-def _corner_gradient_dot(h, fx, fy, fz):
-    """Dot product of one of Perlin's 12 cube-edge gradients (chosen by `h`) with (fx, fy, fz)."""
-    g = h % 12
-    if g < 4:
-        u, v = fx, fy
-    elif g < 8:
-        u, v = fx, fz
-    else:
-        u, v = fy, fz
-    if g & 1:
-        u = -u
-    if g & 2:
-        v = -v
-    return u + v
+    h = (((h >> 16) ^ h) * 0x45D9F3B) & _MASK32
+    h = (h >> 16) ^ h
+    return (h % 65536) / 256.0
 
 
 @njit(cache=True, fastmath=True)
@@ -73,29 +70,36 @@ def gradient_noise(x, y, z, seed):
     Returns
     -------
     float
-        Noise value, zero on the lattice points, roughly in [-1, 1] (std ≈ 0.25).
+        Noise value, zero on the (seed-shifted) lattice points, roughly in [-1, 1]
+        (std ≈ 0.27).
     """
+    x += _seed_shift(seed, 0)
+    y += _seed_shift(seed, 1)
+    z += _seed_shift(seed, 2)
     x0 = math.floor(x)
     y0 = math.floor(y)
     z0 = math.floor(z)
     fx = x - x0
     fy = y - y0
     fz = z - z0
-    ix = int(x0)
-    iy = int(y0)
-    iz = int(z0)
+    ix = int(x0) & (LATTICE_PERIOD - 1)
+    iy = int(y0) & (LATTICE_PERIOD - 1)
+    iz = int(z0) & (LATTICE_PERIOD - 1)
     u = _fade(fx)
     v = _fade(fy)
     w = _fade(fz)
     total = 0.0
-    for dz in range(2):
-        wz = w if dz else 1.0 - w
+    for dx in range(2):
+        wx = u if dx else 1.0 - u
+        px = _PERMUTATION[ix + dx]
         for dy in range(2):
             wy = v if dy else 1.0 - v
-            for dx in range(2):
-                wx = u if dx else 1.0 - u
-                h = _hash(ix + dx, iy + dy, iz + dz, seed)
-                total += wx * wy * wz * _corner_gradient_dot(h, fx - dx, fy - dy, fz - dz)
+            pxy = _PERMUTATION[px + iy + dy]
+            for dz in range(2):
+                wz = w if dz else 1.0 - w
+                g = _PERMUTATION[pxy + iz + dz] & 15
+                total += wx * wy * wz * (_GRADIENTS[g, 0] * (fx - dx) + _GRADIENTS[g, 1]
+                                         * (fy - dy) + _GRADIENTS[g, 2] * (fz - dz))
     return total
 
 
@@ -129,11 +133,9 @@ def solid_texture(x, y, z, seed, scale_mm, footprint_mm):
         weight = min(1.0, (cell_px - MIN_OCTAVE_PX) / (FULL_OCTAVE_PX - MIN_OCTAVE_PX))
         if weight <= 0.0:
             break
-        # Each octave has its own seed so octaves are independent, and a shifted lattice
-        # so their zeros do not coincide.
-        offset = 0.37 * octave
-        total += weight * gradient_noise(x / cell + offset, y / cell + offset,
-                                         z / cell + offset, seed * MAX_OCTAVES + octave)
+        # each octave has its own seed, so octaves are independent
+        total += weight * gradient_noise(x / cell, y / cell, z / cell,
+                                         seed * MAX_OCTAVES + octave)
         weight_sq += weight * weight
         cell *= 0.5
     if weight_sq == 0.0:
