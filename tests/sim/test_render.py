@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from transpec3d.geometry.transform import invert_transform, make_transform, rotation_about_axis
+from transpec3d.geometry.transform import make_transform, rotation_about_axis
 from transpec3d.sim import scene as S
 from transpec3d.sim._render_kernel import ENVIRONMENT_RADIANCE, TEXTURE_CONTRAST
 from transpec3d.sim.config import build_true_rig, default_sim_config
@@ -18,7 +18,9 @@ from transpec3d.sim.render import (EXPOSURE_DN, emitter_positions, expose, raw_c
                                    scaled_camera)
 from transpec3d.sim.texture import solid_texture
 from transpec3d.sim.trace import camera_rays, cast_rays, pack_objects, pack_scene
+from transpec3d.sim.truth import scene_truth
 from transpec3d.stereo.matching import compute_disparity
+from transpec3d.stereo.rectify import rectify_pair
 
 PAPER = S.Material("paper", "diffuse", albedo=0.7, texture_seed=4, texture_scale_mm=3.0)
 SIZE = (40, 30)
@@ -217,42 +219,17 @@ def test_camera3_image(rig, config):
 
 # --- acceptance: SGBM on diffuse vs transparent scenes ----------------------------------
 
-def rectified_pair(rig, left, right):
-    calib = rig.sensor2
-    views = []
-    for image, K, D, R, P in ((left, calib.K1, calib.D1, calib.R1, calib.P1),
-                              (right, calib.K2, calib.D2, calib.R2, calib.P2)):
-        map_x, map_y = cv2.initUndistortRectifyMap(K, D, R, P, calib.rect_size, cv2.CV_32FC1)
-        views.append(cv2.remap(image, map_x, map_y, cv2.INTER_LINEAR))
-    return views
-
-
-def truth_disparity(packed, rig):
-    """Left-view disparity of the first (opaque) surface, by casting the rectified rays."""
-    calib = rig.sensor2
-    T_s_to_wcs = invert_transform(rig.T_wcs_to_s)
-    origins, directions = camera_rays(calib.P1[:, :3], None, calib.rect_size, T_s_to_wcs,
-                                      rectified_R=calib.R1)
-    hits = cast_rays(packed, origins, directions)
-    rect = (hits.points @ rig.T_wcs_to_s[:3, :3].T + rig.T_wcs_to_s[:3, 3]) @ calib.R1.T
-    x_left = (calib.P1[0, 0] * rect[:, 0] + calib.P1[0, 2] * rect[:, 2]) / rect[:, 2]
-    x_right = (calib.P2[0, 0] * rect[:, 0] + calib.P2[0, 2] * rect[:, 2] + calib.P2[0, 3]) \
-        / rect[:, 2]
-    width, height = calib.rect_size
-    return (x_left - x_right).reshape(height, width), hits.code.reshape(height, width)
-
-
 def sgbm_against_truth(rig, config, kind):
     scene = single_kind_scene(kind, np.random.default_rng(3), config, rig)
     packed = pack_scene(scene, scene.table_angle_deg, rig)
     (left, right), = render_stereo_raw(packed, rig, emitter_positions(1, rig,
                                                                       np.random.default_rng(4)),
                                        rng=np.random.default_rng(0))
-    truth, code = truth_disparity(packed, rig)
-    low = math.floor(np.nanmin(truth)) - 4
-    count = 16 * math.ceil((np.nanmax(truth) + 4 - low) / 16)
-    estimate = compute_disparity(*rectified_pair(rig, left, right), "sgbm", low, count)
-    return truth, estimate, code
+    truth = scene_truth(packed, rig)
+    low = math.floor(np.nanmin(truth.disp0)) - 4
+    count = 16 * math.ceil((np.nanmax(truth.disp0) + 4 - low) / 16)
+    estimate = compute_disparity(*rectify_pair(rig.sensor2, left, right), "sgbm", low, count)
+    return truth.disp0, estimate, truth.materials
 
 
 def test_sgbm_matches_a_diffuse_scene(rig, config):
