@@ -9,9 +9,11 @@ smooth; the rays depend only on the camera, so they are computed once for all bo
 The board frame has its origin at the centre of the inner-corner grid, x along the columns,
 y along the rows and z into the board (away from a camera that faces it): inner corner
 ``(i, j)`` lies at ``((i - (cols - 1) / 2) · square, (j - (rows - 1) / 2) · square, 0)``.
-Square ``(a, b)`` (``a = 0 … cols``, ``b = 0 … rows``) is dark when ``a + b`` is even, so a
-board with one even and one odd corner count has no 180° symmetry and OpenCV orders its
-corners the same way in both views. A light margin of one square surrounds the board.
+Square ``(a, b)`` (``a = 0 … cols``, ``b = 0 … rows``) is dark when ``a + b`` is odd. With
+one even and one odd corner count the board has no half-turn symmetry, and
+``cv2.findChessboardCornersSB`` then reports corner ``(i, j)`` at index ``j · cols + i``, as
+:func:`transpec3d.stereo.checkerboard.board_points` lists them. A light margin of one square
+surrounds the board.
 """
 
 from __future__ import annotations
@@ -87,10 +89,10 @@ def render_checkerboard_views(calib: StereoCalibration, board_poses, inner_corne
         T_board_to_s = check_rigid(pose, "board pose")
         pair = []
         for (_, _, T_s_to_cam), camera_rays in zip(cameras, rays):
-            radiance = _render(board, T_s_to_cam @ T_board_to_s, camera_rays, supersample)
+            grey = _render(board, T_s_to_cam @ T_board_to_s, camera_rays, supersample)
             if noise > 0:
-                radiance = radiance + rng.normal(0.0, noise, radiance.shape)
-            pair.append(np.clip(np.rint(radiance), 0, 255).astype(np.uint8))
+                grey = grey + rng.normal(0.0, noise, grey.shape)
+            pair.append(np.clip(np.rint(grey), 0, 255).astype(np.uint8))
         views.append((pair[0], pair[1]))
     return views
 

@@ -97,7 +97,7 @@ class StereoReport:
 class StereoFit:
     """Result of :func:`calibrate_from_corners` (before rectification).
 
-    ``view_rms`` is (n_views, 2): left and right RMS per view (px), NaN-free; ``used`` marks
+    ``view_rms`` is (n_views, 2): left and right RMS per view (px); ``used`` marks
     the views of the final fit; ``rms`` is the final overall RMS (px).
     """
 

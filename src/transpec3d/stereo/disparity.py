@@ -37,7 +37,7 @@ class RectifiedProjection:
 
 def points_in_rectified(points_s: np.ndarray, calib: StereoCalibration) -> np.ndarray:
     """Points (N, 3) of the raw left frame s in the rectified left frame: ``R1 @ p``."""
-    return _points(points_s) @ np.asarray(calib.R1, dtype=float).T
+    return _linear(np.asarray(calib.R1, dtype=float), _points(points_s))
 
 
 def project_to_rectified(points_s_rect: np.ndarray,
@@ -51,9 +51,8 @@ def project_to_rectified(points_s_rect: np.ndarray,
     points = _points(points_s_rect)
     _check_horizontal(calib)
     P1, P2 = np.asarray(calib.P1, dtype=float), np.asarray(calib.P2, dtype=float)
-    homogeneous = np.column_stack([points, np.ones(len(points))])
-    left = homogeneous @ P1.T
-    right = homogeneous @ P2.T
+    left = _linear(P1[:, :3], points) + P1[:, 3]
+    right = _linear(P2[:, :3], points) + P2[:, 3]
     depth = points[:, 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         x_left = left[:, 0] / left[:, 2]
@@ -118,6 +117,12 @@ def project_mono(points_cam3: np.ndarray, K: np.ndarray,
         xy[in_front] = projected.reshape(-1, 2)
     depth = np.where(in_front, points[:, 2], np.nan)
     return xy, depth
+
+
+def _linear(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``points @ matrix.T`` for (N, 3) points; einsum avoids threaded BLAS, whose start-up
+    dominates on such thin matrices (and stalls on a busy machine)."""
+    return np.einsum("ij,nj->ni", matrix, points)
 
 
 def _points(points) -> np.ndarray:
