@@ -163,7 +163,7 @@ def calibrate_from_corners(left_corners, right_corners, inner_corners, square_mm
         RMS and ``reject_floor_px``; the floor keeps the near-perfect views of a good
         capture from being thinned out.
     max_rounds : int, optional
-        Rejection rounds at most.
+        Rejection rounds at most; each is followed by a new calibration.
 
     Raises
     ------
@@ -182,7 +182,7 @@ def calibrate_from_corners(left_corners, right_corners, inner_corners, square_mm
     size = tuple(int(v) for v in image_size)
     used = np.ones(len(lefts), dtype=bool)
     view_rms = np.zeros((len(lefts), 2))
-    for _ in range(max_rounds + 1):
+    for round_ in range(max_rounds + 1):
         chosen = np.flatnonzero(used)
         fit = _stereo_calibrate(objects, [lefts[k] for k in chosen], [rights[k] for k in chosen],
                                 size, int(calibrate_flags))
@@ -191,7 +191,7 @@ def calibrate_from_corners(left_corners, right_corners, inner_corners, square_mm
         combined = np.sqrt((per_view**2).mean(axis=1))
         limit = max(reject_factor * float(np.median(combined)), reject_floor_px)
         bad = combined > limit
-        if not bad.any():
+        if not bad.any() or round_ == max_rounds:
             break
         if chosen.size - bad.sum() < MIN_VIEWS:
             raise TranspecError(
