@@ -17,7 +17,8 @@ import numpy as np
 
 from transpec3d.errors import TranspecError
 from transpec3d.sim.scene import (
-    Material, Primitive, SceneObject, box, cone_wall, cylinder_wall, disc, sphere)
+    BOX, CONE, DISC, SPHERE, Material, Primitive, SceneObject, box, cone_wall, cylinder_wall,
+    disc, sphere)
 
 # --- materials ----------------------------------------------------------------------------
 
@@ -106,11 +107,13 @@ def revolved_solid(profile) -> list[Primitive]:
     return parts
 
 
-def revolved_shell(profile, wall: float, bottom: float) -> list[Primitive]:
+def revolved_shell(profile, wall: float, bottom: float, *,
+                   base_disc: bool = True) -> list[Primitive]:
     """Open-topped vessel (flask, vase, bottle) with a closed bottom of thickness `bottom`.
 
     The inner profile is the outer one moved toward the axis by `wall` (mm), from the
-    inner bottom up to the rim, where an annulus closes the wall.
+    inner bottom up to the rim, where an annulus closes the wall. Without `base_disc` the
+    outer bottom is left open for a stem that continues the outer wall downwards.
     """
     outer = np.asarray(profile, dtype=float)
     z_rim = outer[-1, 1]
@@ -119,10 +122,12 @@ def revolved_shell(profile, wall: float, bottom: float) -> list[Primitive]:
     if np.any(inner_r <= 0):
         raise TranspecError(f"wall {wall} mm is too thick for the profile's narrowest radius")
     inner = np.column_stack([inner_r, inner_z])
-    return (revolved_wall(outer) + revolved_wall(inner, inward=True)
-            + [disc(outer[0, 0], centre=(0, 0, outer[0, 1]), down=True),
-               disc(inner_r[0], centre=(0, 0, bottom)),
-               disc(outer[-1, 0], r_inner=inner_r[-1], centre=(0, 0, z_rim))])
+    parts = (revolved_wall(outer) + revolved_wall(inner, inward=True)
+             + [disc(inner_r[0], centre=(0, 0, bottom)),
+                disc(outer[-1, 0], r_inner=inner_r[-1], centre=(0, 0, z_rim))])
+    if base_disc:
+        parts.append(disc(outer[0, 0], centre=(0, 0, outer[0, 1]), down=True))
+    return parts
 
 
 def block(size) -> list[Primitive]:
@@ -136,14 +141,20 @@ def ball(radius: float) -> list[Primitive]:
     return [sphere(radius, (0.0, 0.0, radius))]
 
 
-def stemmed_glass(bowl_profile, wall: float, stem_radius: float, stem_height: float,
-                  foot_radius: float, foot_height: float) -> list[Primitive]:
-    """Wine glass: a foot disc, a stem and a bowl shell on top (mm)."""
+def stemmed_glass(bowl_profile, wall: float, stem_height: float, foot_radius: float,
+                  foot_height: float) -> list[Primitive]:
+    """Wine glass: a foot, a stem of the bowl profile's bottom radius, and the bowl (mm).
+
+    The stem continues the bowl's outer wall downwards and stands on the foot, so the
+    three parts form one closed glass surface.
+    """
     bowl = np.asarray(bowl_profile, dtype=float) + [0.0, foot_height + stem_height]
-    bowl_bottom = bowl[0, 1]
-    shell = revolved_shell(bowl, wall, bowl_bottom + wall)
-    return (solid_cylinder(foot_radius, foot_height)
-            + [cylinder_wall(stem_radius, stem_height, base=(0, 0, foot_height))] + shell)
+    stem_radius, bowl_bottom = bowl[0]
+    return ([cylinder_wall(foot_radius, foot_height),
+             disc(foot_radius, down=True),
+             disc(foot_radius, r_inner=stem_radius, centre=(0, 0, foot_height)),
+             cylinder_wall(stem_radius, stem_height, base=(0, 0, foot_height))]
+            + revolved_shell(bowl, wall, bowl_bottom + wall, base_disc=False))
 
 
 # --- the catalog --------------------------------------------------------------------------
@@ -179,49 +190,46 @@ BOWL = [(3.0, 0.0), (20.0, 8.0), (28.0, 25.0), (27.0, 42.0)]
 DIFFUSE_VASE = [(18.0, 0.0), (24.0, 20.0), (20.0, 45.0), (14.0, 65.0)]
 
 
-def _entries() -> list[tuple[str, Material, list[Primitive], float, float]]:
-    """(name, material, primitives, footprint radius, height) in catalog-id order.
+def _entries() -> list[tuple[str, Material, list[Primitive]]]:
+    """(name, material, primitives) in catalog-id order.
 
     Append only: the position in this list is the stable id.
     """
     return [
-        ("drinking glass", SODA_LIME, hollow_cylinder(34.0, 95.0, 2.2, 6.0), 34.0, 95.0),
-        ("wine glass", SODA_LIME, stemmed_glass(BOWL, 1.5, 3.0, 40.0, 30.0, 4.0), 30.0, 86.0),
-        ("small vial", BOROSILICATE, hollow_cylinder(8.0, 45.0, 1.0, 1.5), 8.0, 45.0),
-        ("vial", BOROSILICATE, hollow_cylinder(11.0, 60.0, 1.2, 2.0), 11.0, 60.0),
-        ("glass tube", BOROSILICATE, hollow_cylinder(7.5, 80.0, 1.0), 7.5, 80.0),
-        ("thick PMMA tube", PMMA, hollow_cylinder(25.0, 50.0, 5.0), 25.0, 50.0),
-        ("Erlenmeyer flask", BOROSILICATE, revolved_shell(FLASK, 1.8, 3.0), 32.0, 88.0),
-        ("glass vase", SODA_LIME, revolved_shell(VASE, 3.0, 6.0), 30.0, 85.0),
-        ("glass bottle", SODA_LIME, revolved_shell(BOTTLE, 2.5, 5.0), 24.0, 92.0),
-        ("PMMA block", PMMA, block((60.0, 40.0, 30.0)), 36.1, 30.0),
-        ("PMMA cube", PMMA, block((40.0, 40.0, 40.0)), 28.3, 40.0),
-        ("PMMA disc", PMMA, solid_cylinder(30.0, 10.0), 30.0, 10.0),
-        ("glass ball 30", BOROSILICATE, ball(15.0), 15.0, 30.0),
-        ("glass ball 40", SODA_LIME, ball(20.0), 20.0, 40.0),
-        ("PMMA rod", PMMA, solid_cylinder(12.0, 70.0), 12.0, 70.0),
-        ("beaker", BOROSILICATE, hollow_cylinder(28.0, 70.0, 1.5, 2.0), 28.0, 70.0),
-        ("polystyrene box", POLYSTYRENE, block((50.0, 30.0, 25.0)), 29.2, 25.0),
-        ("frosted vase", FROSTED_GLASS, revolved_shell(VASE, 3.0, 6.0), 30.0, 85.0),
-        ("opal block", OPAL_PMMA, block((45.0, 45.0, 20.0)), 31.9, 20.0),
-        ("milky bottle", MILKY_PE, revolved_shell(SMALL_BOTTLE, 1.5, 2.0), 15.0, 62.0),
-        ("glazed cup", GLAZED_CERAMIC, hollow_cylinder(26.0, 60.0, 4.0, 6.0), 26.0, 60.0),
-        ("mirror ball", MIRROR_PLASTIC, ball(18.0), 18.0, 36.0),
-        ("aluminium can", ALUMINIUM, solid_cylinder(26.0, 80.0), 26.0, 80.0),
-        ("steel ball", STAINLESS, ball(12.0), 12.0, 24.0),
-        ("steel block", STAINLESS, block((40.0, 25.0, 20.0)), 23.6, 20.0),
-        ("film cup", CLING_FILM, hollow_cylinder(30.0, 65.0, 0.3, 0.3), 30.0, 65.0),
-        ("PET foil", PET_FOIL, block((70.0, 0.4, 60.0)), 35.0, 60.0),
-        ("cardboard box", _diffuse("cardboard", 101, 0.6, 2.5), block((50.0, 40.0, 35.0)),
-         32.1, 35.0),
-        ("wooden block", _diffuse("wood", 102, 0.5, 1.5), block((30.0, 70.0, 25.0)), 38.1, 25.0),
-        ("painted cylinder", _diffuse("paint", 103, 0.7, 3.0), solid_cylinder(20.0, 60.0),
-         20.0, 60.0),
-        ("textured ball", _diffuse("stone", 104, 0.45, 2.0), ball(18.0), 18.0, 36.0),
-        ("ceramic vase (matte)", _diffuse("bisque", 105, 0.65, 2.0),
-         revolved_solid(DIFFUSE_VASE), 24.0, 65.0),
-        ("PMMA flask", PMMA, revolved_shell(FLASK, 2.5, 4.0), 32.0, 88.0),
-        ("vial (thin film)", PET_FOIL, hollow_cylinder(12.0, 55.0, 0.3, 0.3), 12.0, 55.0),
+        ("drinking glass", SODA_LIME, hollow_cylinder(34.0, 95.0, 2.2, 6.0)),
+        ("wine glass", SODA_LIME, stemmed_glass(BOWL, 1.5, 40.0, 30.0, 4.0)),
+        ("small vial", BOROSILICATE, hollow_cylinder(8.0, 45.0, 1.0, 1.5)),
+        ("vial", BOROSILICATE, hollow_cylinder(11.0, 60.0, 1.2, 2.0)),
+        ("glass tube", BOROSILICATE, hollow_cylinder(7.5, 80.0, 1.0)),
+        ("thick PMMA tube", PMMA, hollow_cylinder(25.0, 50.0, 5.0)),
+        ("Erlenmeyer flask", BOROSILICATE, revolved_shell(FLASK, 1.8, 3.0)),
+        ("glass vase", SODA_LIME, revolved_shell(VASE, 3.0, 6.0)),
+        ("glass bottle", SODA_LIME, revolved_shell(BOTTLE, 2.5, 5.0)),
+        ("PMMA block", PMMA, block((60.0, 40.0, 30.0))),
+        ("PMMA cube", PMMA, block((40.0, 40.0, 40.0))),
+        ("PMMA disc", PMMA, solid_cylinder(30.0, 10.0)),
+        ("glass ball 30", BOROSILICATE, ball(15.0)),
+        ("glass ball 40", SODA_LIME, ball(20.0)),
+        ("PMMA rod", PMMA, solid_cylinder(12.0, 70.0)),
+        ("beaker", BOROSILICATE, hollow_cylinder(28.0, 70.0, 1.5, 2.0)),
+        ("polystyrene box", POLYSTYRENE, block((50.0, 30.0, 25.0))),
+        ("frosted vase", FROSTED_GLASS, revolved_shell(VASE, 3.0, 6.0)),
+        ("opal block", OPAL_PMMA, block((45.0, 45.0, 20.0))),
+        ("milky bottle", MILKY_PE, revolved_shell(SMALL_BOTTLE, 1.5, 2.0)),
+        ("glazed cup", GLAZED_CERAMIC, hollow_cylinder(26.0, 60.0, 4.0, 6.0)),
+        ("mirror ball", MIRROR_PLASTIC, ball(18.0)),
+        ("aluminium can", ALUMINIUM, solid_cylinder(26.0, 80.0)),
+        ("steel ball", STAINLESS, ball(12.0)),
+        ("steel block", STAINLESS, block((40.0, 25.0, 20.0))),
+        ("film cup", CLING_FILM, hollow_cylinder(30.0, 65.0, 0.3, 0.3)),
+        ("PET foil", PET_FOIL, block((70.0, 0.4, 60.0))),
+        ("cardboard box", _diffuse("cardboard", 101, 0.6, 2.5), block((50.0, 40.0, 35.0))),
+        ("wooden block", _diffuse("wood", 102, 0.5, 1.5), block((30.0, 70.0, 25.0))),
+        ("painted cylinder", _diffuse("paint", 103, 0.7, 3.0), solid_cylinder(20.0, 60.0)),
+        ("textured ball", _diffuse("stone", 104, 0.45, 2.0), ball(18.0)),
+        ("ceramic vase (matte)", _diffuse("bisque", 105, 0.65, 2.0), revolved_solid(DIFFUSE_VASE)),
+        ("PMMA flask", PMMA, revolved_shell(FLASK, 2.5, 4.0)),
+        ("vial (thin film)", PET_FOIL, hollow_cylinder(12.0, 55.0, 0.3, 0.3)),
     ]
 
 
@@ -229,11 +237,26 @@ def _entries() -> list[tuple[str, Material, list[Primitive], float, float]]:
 def catalog() -> tuple[CatalogItem, ...]:
     """Every catalog object, in id order (``obj_000`` first)."""
     items = []
-    for index, (name, material, parts, radius, height) in enumerate(_entries()):
+    for index, (name, material, parts) in enumerate(_entries()):
         obj = SceneObject(id=f"obj_{index:03d}", name=name, material=material,
                           primitives=tuple(parts))
-        items.append(CatalogItem(obj, radius, height))
+        items.append(CatalogItem(obj, *_envelope(parts)))
     return tuple(items)
+
+
+def _envelope(parts: list[Primitive]) -> tuple[float, float]:
+    """Footprint radius about z and height (mm) of primitives that are only translated."""
+    radius, height = 0.0, 0.0
+    for part in parts:
+        if not np.allclose(part.pose[:3, :3], np.eye(3)):
+            raise TranspecError("catalog primitives are placed by translations only")
+        x, y, z = part.pose[:3, 3]
+        p = part.params
+        reach, top = {SPHERE: (p[0], z + p[0]), CONE: (max(p[0], p[1]), z + p[2]),
+                      DISC: (p[1], z), BOX: (np.hypot(p[0], p[1]), z + p[2])}[part.kind]
+        radius = max(radius, float(np.hypot(x, y) + reach))
+        height = max(height, float(top))
+    return radius, height
 
 
 def catalog_item(object_id: str) -> CatalogItem:
