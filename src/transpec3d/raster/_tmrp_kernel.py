@@ -1,12 +1,15 @@
 """Numba kernels of TMRP: raster placement and triangle rasterisation (DESIGN.md §4.7).
 
-Storing every candidate of every pixel would take hundreds of MB for a 0.37 Mpx raster,
-so the reference filter is resolved on the fly:
+The image is processed in horizontal bands, in parallel; each band keeps its own pixel
+state (so memory stays near the size of the output) and visits the raster cells in the
+reference program's order, so every pixel sees its candidates in that order. Storing every
+candidate would take hundreds of MB for a 0.37 Mpx raster, so within a band the reference
+filter is resolved on the fly:
 
 1. The first pass accumulates all candidates of each pixel and tracks the reference
    candidate (the first, in the reference program's order, with the smallest / largest
    value) and the range of the candidates' raster indices.
-2. :func:`find_conflicts` marks the pixels where some candidate lies more than 1 raster
+2. :func:`_find_conflicts` marks the pixels where some candidate lies more than 1 raster
    step from the reference (foreground and background meet there; typically a few
    percent of the pixels) and clears their sums.
 3. A second pass (``conflict_pass=True``) re-rasterises only the triangles touching a
@@ -19,9 +22,9 @@ The inside test evaluates exactly the reference's expressions, so pixels on tria
 are decided identically; the barycentric weights use half the absolute cross products
 instead of the reference's Heron formula, which cancels to NaN on some edges.
 
-Pixel state: ``acc`` and ``count`` as in :mod:`._average_kernel` (``acc`` with a fourth
-column, the reference value, when filtering) and ``span`` (int16, one row per pixel): the
-reference's raster index and the range of all candidates' raster indices.
+Pixel state of a band: ``acc`` and ``count`` as in :mod:`._average_kernel` (``acc`` with a
+fourth column, the reference value, when filtering) and ``span`` (int16, one row per
+pixel): the reference's raster index and the range of all candidates' raster indices.
 """
 
 from __future__ import annotations
@@ -29,9 +32,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from transpec3d.raster._average_kernel import FIRST_VALUE, SUM_WEIGHT, SUM_WEIGHTED_VALUE
+from transpec3d.raster._average_kernel import (
+    FIRST_VALUE,
+    N_AVERAGE_COLUMNS,
+    SUM_WEIGHT,
+    SUM_WEIGHTED_VALUE,
+    finish_average,
+)
 
 FILTER_NONE = 0
 FILTER_MIN = 1
@@ -50,6 +59,11 @@ HIGH_RY = 5
 N_SPAN_COLUMNS = 6
 
 TILE_SHIFT = 3  # conflict tiles of 8×8 pixels
+# Triangles with |twice the area| below this times (width + largest |coordinate|)² are
+# slivers: rounding errors of the edge signs (~1e-15 relative) may reach their area.
+_SLIVER_RATIO = 1e-12
+# Pixels this far (px) outside the vertices' x or y range are still tested exactly.
+_BOX_MARGIN = 1e-6
 
 # The triangles of a cell with corners (TL, TR, BL, BR) = (0, 1, 2, 3), in the reference's
 # order; a cell with three corners uses the first row on its compacted corners.
@@ -94,12 +108,63 @@ def _clamped_span(low, high, size):
     return int(first), int(last)
 
 
+@njit(cache=True, parallel=True)
+def project_bands(grid, x, y, v, raster_x, raster_y, max_value_jump, raster_filter,
+                  band_height, image, counts):
+    """Project the raster cloud into `image` and `counts` (both (H, W), written in place).
+
+    Parameters are those of :func:`_rasterise_band`; `band_height` is the number of image
+    rows per band.
+    """
+    height, width = image.shape
+    cell_row_low, cell_row_high = _cell_row_extents(grid, y)
+    n_bands = (height + band_height - 1) // band_height
+    tile = 1 << TILE_SHIFT
+    for band in prange(n_bands):
+        band_top = band * band_height
+        band_bottom = min(height, band_top + band_height)
+        pixels = (band_bottom - band_top) * width
+        filtering = raster_filter != FILTER_NONE
+        acc = np.zeros((pixels, N_FILTER_ACC_COLUMNS if filtering else N_AVERAGE_COLUMNS))
+        count = np.zeros(pixels, dtype=np.int32)
+        span = np.zeros((pixels if filtering else 0, N_SPAN_COLUMNS), dtype=np.int16)
+        conflict = np.zeros(pixels if filtering else 0, dtype=np.uint8)
+        conflict_tiles = np.zeros(((band_bottom - band_top + tile - 1) // tile,
+                                   (width + tile - 1) // tile), dtype=np.uint8)
+        _rasterise_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high,
+                        height, width, band_top, band_bottom, max_value_jump, raster_filter,
+                        False, conflict, conflict_tiles, acc, count, span)
+        if filtering and _find_conflicts(width, acc, count, span, conflict, conflict_tiles):
+            _rasterise_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high,
+                            height, width, band_top, band_bottom, max_value_jump,
+                            raster_filter, True, conflict, conflict_tiles, acc, count, span)
+        image[band_top:band_bottom] = finish_average(acc, count).reshape(-1, width)
+        counts[band_top:band_bottom] = count.reshape(-1, width)
+
+
 @njit(cache=True)
-def rasterise_cells(
-    grid, x, y, v, raster_x, raster_y, height, width, max_value_jump, raster_filter,
-    conflict_pass, conflict, conflict_tiles, acc, count, span,
+def _cell_row_extents(grid, y):
+    """Smallest and largest image y of the points of each row of cells (inf/-inf: none)."""
+    rows = grid.shape[0] - 1
+    low = np.full(rows, np.inf)
+    high = np.full(rows, -np.inf)
+    for cy in range(rows):
+        for row in range(cy, cy + 2):
+            for cx in range(grid.shape[1]):
+                index = grid[row, cx]
+                if index >= 0:
+                    low[cy] = min(low[cy], y[index])
+                    high[cy] = max(high[cy], y[index])
+    return low, high
+
+
+@njit(cache=True)
+def _rasterise_band(
+    grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high, height, width,
+    band_top, band_bottom, max_value_jump, raster_filter, conflict_pass, conflict,
+    conflict_tiles, acc, count, span,
 ):
-    """Rasterise every 2×2 cell of the raster `grid` (point indices, -1 empty).
+    """Rasterise the 2×2 cells of the raster `grid` (point indices, -1 empty) into a band.
 
     Parameters
     ----------
@@ -108,8 +173,13 @@ def rasterise_cells(
         Image positions and values of the points.
     raster_x, raster_y : ndarray (N,) int16
         Raster indices relative to the grid origin.
+    cell_row_low, cell_row_high : ndarray (RH-1,) float64
+        Image y extent of each row of cells, to skip rows far from the band.
     height, width : int
         Image size.
+    band_top, band_bottom : int
+        The band's image rows ``[band_top, band_bottom)``; pixel ``p`` of the band state
+        is image pixel ``(p % width, band_top + p // width)``.
     max_value_jump : float
         Triangles whose vertex values differ by more are skipped (inf: off).
     raster_filter : int
@@ -118,12 +188,22 @@ def rasterise_cells(
         False: first pass over all pixels. True: second pass over pixels marked in
         `conflict` (flat, uint8) whose tiles are marked in `conflict_tiles` (2-D, uint8).
     acc, count, span : ndarray
-        Pixel state (see the module docstring), updated in place.
+        Pixel state of the band (see the module docstring), updated in place.
     """
     # Everything is in this one function on purpose: helpers taking arrays cost reference
     # counting per call, which dominated the run time (millions of candidates).
     corner = np.empty(4, dtype=np.int64)
     for cy in range(grid.shape[0] - 1):
+        # Its triangles cover rows floor(low) .. ceil(high); inf / -inf: an empty row.
+        if cell_row_high[cy] <= band_top - 1 or cell_row_low[cy] >= band_bottom:
+            continue
+        if conflict_pass:
+            # Skip the row of cells when no tile row it reaches holds a conflict.
+            first_tile_row = max(int(math.floor(cell_row_low[cy])) - band_top, 0) >> TILE_SHIFT
+            last_tile_row = (min(int(math.ceil(cell_row_high[cy])), band_bottom - 1)
+                             - band_top) >> TILE_SHIFT
+            if not conflict_tiles[first_tile_row:last_tile_row + 1].any():
+                continue
         for cx in range(grid.shape[1] - 1):
             present = 0
             for dy in range(2):
@@ -145,18 +225,43 @@ def rasterise_cells(
                 x2, y2, v2 = x[i2], y[i2], v[i2]
                 if max(v0, v1, v2) - min(v0, v1, v2) > max_value_jump:
                     continue
-                first_x, last_x = _clamped_span(min(x0, x1, x2), max(x0, x1, x2), width)
+                low_x, high_x = min(x0, x1, x2), max(x0, x1, x2)
+                low_y, high_y = min(y0, y1, y2), max(y0, y1, y2)
+                first_x, last_x = _clamped_span(low_x, high_x, width)
                 if first_x == last_x:
                     continue
-                first_y, last_y = _clamped_span(min(y0, y1, y2), max(y0, y1, y2), height)
+                first_y, last_y = _clamped_span(low_y, high_y, height)
                 if first_y == last_y:
                     continue
-                if conflict_pass and not _touches_marked_tile(
-                    conflict_tiles, first_x, last_x, first_y, last_y
-                ):
+                # Each edge sign is monotone along a row (rounding is monotone), so a row's
+                # inside pixels are one run and the scan can stop after it; and pixels
+                # beyond the vertices' x or y range by more than rounding can reach are
+                # outside. Both fail only for slivers, where rounding may also pass the
+                # opposite orientation's test: those get the reference's full box.
+                magnitude = width + height + max(abs(low_x), abs(high_x), abs(low_y),
+                                                 abs(high_y))
+                twice_area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+                single_run = abs(twice_area) > _SLIVER_RATIO * magnitude * magnitude
+                if single_run:
+                    first_x = max(first_x, int(math.ceil(low_x - _BOX_MARGIN)))
+                    last_x = min(last_x, int(math.floor(high_x + _BOX_MARGIN)))
+                    first_y = max(first_y, int(math.ceil(low_y - _BOX_MARGIN)))
+                    last_y = min(last_y, int(math.floor(high_y + _BOX_MARGIN)))
+                # The reference's skip rule above uses the whole image; now the band.
+                first_y = max(first_y, band_top) - band_top
+                last_y = min(last_y, band_bottom - 1) - band_top
+                if first_y > last_y or first_x > last_x:
                     continue
+                if conflict_pass:
+                    marked = False
+                    for tile_y in range(first_y >> TILE_SHIFT, (last_y >> TILE_SHIFT) + 1):
+                        for tile_x in range(first_x >> TILE_SHIFT, (last_x >> TILE_SHIFT) + 1):
+                            marked |= conflict_tiles[tile_y, tile_x] != 0
+                    if not marked:
+                        continue
                 for py_int in range(first_y, last_y + 1):
-                    py = float(py_int)
+                    py = float(py_int + band_top)
+                    entered = False
                     for px_int in range(first_x, last_x + 1):
                         px = float(px_int)
                         d01 = _edge_sign(px, py, x0, y0, x1, y1)
@@ -165,7 +270,10 @@ def rasterise_cells(
                         has_negative = (d01 < 0.0) | (d12 < 0.0) | (d20 < 0.0)
                         has_positive = (d01 > 0.0) | (d12 > 0.0) | (d20 > 0.0)
                         if has_negative & has_positive:
+                            if entered and single_run:
+                                break
                             continue
+                        entered = True
                         pixel = py_int * width + px_int
                         if conflict_pass and conflict[pixel] == 0:
                             continue
@@ -177,9 +285,10 @@ def rasterise_cells(
                         if total == 0.0:
                             # Degenerate (collinear) triangle: no barycentric weights.
                             continue
-                        w0 = a0 / total
-                        w1 = a1 / total
-                        w2 = a2 / total
+                        inverse_total = 1.0 / total
+                        w0 = a0 * inverse_total
+                        w1 = a1 * inverse_total
+                        w2 = a2 * inverse_total
                         value = v0 * w0 + v1 * w1 + v2 * w2
                         # The candidate takes the raster index of its heaviest vertex;
                         # ties go to the later vertex.
@@ -228,16 +337,7 @@ def rasterise_cells(
 
 
 @njit(cache=True)
-def _touches_marked_tile(conflict_tiles, first_x, last_x, first_y, last_y):
-    for tile_y in range(first_y >> TILE_SHIFT, (last_y >> TILE_SHIFT) + 1):
-        for tile_x in range(first_x >> TILE_SHIFT, (last_x >> TILE_SHIFT) + 1):
-            if conflict_tiles[tile_y, tile_x]:
-                return True
-    return False
-
-
-@njit(cache=True)
-def find_conflicts(width, acc, count, span, conflict, conflict_tiles):
+def _find_conflicts(width, acc, count, span, conflict, conflict_tiles):
     """Mark pixels holding a candidate more than 1 raster step from their reference.
 
     Their count and sums are cleared for the conflict pass; each marked pixel's tile is

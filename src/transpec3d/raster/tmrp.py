@@ -19,8 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from transpec3d.errors import TranspecError
-from transpec3d.raster import _average_kernel, _tmrp_kernel
-from transpec3d.raster._average_kernel import N_AVERAGE_COLUMNS
+from transpec3d.raster import _tmrp_kernel
 from transpec3d.raster._checks import check_points, check_shape
 
 RASTER_FILTERS = ("min", "max", "none")
@@ -29,6 +28,9 @@ RASTER_FILTERS = ("min", "max", "none")
 # raster index, say): the dense grid would not fit in memory.
 _MAX_EMPTY_CELLS_PER_POINT = 64
 _MIN_GRID_LIMIT = 1 << 22
+# The image is rasterised in bands of rows, in parallel (see _tmrp_kernel).
+_BANDS_PER_THREAD = 4
+_MIN_BAND_HEIGHT = 32
 # Raster indices are kept as int16 per pixel (memory: 12 bytes per output pixel).
 _MAX_RASTER_SIDE = np.iinfo(np.int16).max
 
@@ -98,34 +100,14 @@ def tmrp(
 
     filter_code = {"none": _tmrp_kernel.FILTER_NONE, "min": _tmrp_kernel.FILTER_MIN,
                    "max": _tmrp_kernel.FILTER_MAX}[raster_filter]
-    pixels = height * width
-    count = np.zeros(pixels, dtype=np.int32)
-    if raster_filter == "none":
-        acc = np.zeros((pixels, N_AVERAGE_COLUMNS))
-        span = np.zeros((0, _tmrp_kernel.N_SPAN_COLUMNS), dtype=np.int16)
-    else:
-        acc = np.zeros((pixels, _tmrp_kernel.N_FILTER_ACC_COLUMNS))
-        span = np.zeros((pixels, _tmrp_kernel.N_SPAN_COLUMNS), dtype=np.int16)
-    conflict = np.zeros(pixels if raster_filter != "none" else 0, dtype=np.uint8)
-    tile = 1 << _tmrp_kernel.TILE_SHIFT
-    conflict_tiles = np.zeros((-(-height // tile), -(-width // tile)), dtype=np.uint8)
-    x = positions[:, 0].copy()
-    y = positions[:, 1].copy()
-
-    def rasterise(conflict_pass):
-        _tmrp_kernel.rasterise_cells(
-            grid, x, y, values, raster_x, raster_y, height, width, jump, filter_code,
-            conflict_pass, conflict, conflict_tiles, acc, count, span,
-        )
-
-    rasterise(False)
-    if raster_filter != "none" and _tmrp_kernel.find_conflicts(
-        width, acc, count, span, conflict, conflict_tiles
-    ):
-        rasterise(True)
-    image = _average_kernel.finish_average(acc, count).reshape(height, width)
+    image = np.empty((height, width))
+    counts = np.empty((height, width), dtype=np.int32)
+    _tmrp_kernel.project_bands(
+        grid, positions[:, 0].copy(), positions[:, 1].copy(), values, raster_x, raster_y,
+        jump, filter_code, _band_height(height), image, counts,
+    )
     if return_counts:
-        return image, count.reshape(height, width)
+        return image, counts
     return image
 
 
@@ -215,6 +197,14 @@ def typical_value_step(values, grid):
                             np.abs(np.diff(dense, axis=0)).ravel()])
     steps = steps[np.isfinite(steps)]
     return float(np.median(steps)) if steps.size else float("nan")
+
+
+def _band_height(height):
+    """Rows per band: a few bands per thread, so threads stay busy and bands small."""
+    import numba
+
+    bands = _BANDS_PER_THREAD * numba.get_num_threads()
+    return max(_MIN_BAND_HEIGHT, -(-height // bands))
 
 
 def _value_jump_threshold(values, grid, max_value_jump, relative_value_jump):
