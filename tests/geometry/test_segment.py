@@ -44,3 +44,12 @@ def test_components_and_planes_by_hand():
     planes, remaining = remove_planes(np.vstack([plane, blob_a + 20.0]), 0.1)
     assert len(planes) == 1 and planes[0].inlier_count >= 1600
     assert remaining[1600:].sum() >= 295 and not remaining[:1600].any()
+
+
+def test_a_cylinder_strip_is_not_a_plane():
+    # Half a rod of radius 3 mm seen from above: a 0.45 mm band along its top holds about a
+    # third of the points, but they fill the band instead of lying on a plane.
+    angle, length = np.meshgrid(np.linspace(0.0, np.pi, 60), np.linspace(0.0, 80.0, 200))
+    rod = np.column_stack([length.ravel(), 3 * np.cos(angle.ravel()), 3 * np.sin(angle.ravel())])
+    planes, remaining = remove_planes(rod, 0.45)
+    assert planes == [] and remaining.all()

@@ -3,7 +3,7 @@
 Strategy, robust to a background plane, a base plate and scattered outliers:
 
 1. remove the dominant planes one after the other (RANSAC, :func:`remove_planes`) while a
-   plane still holds a large share of the remaining points;
+   plane still holds a large share of the remaining points and is flat within the noise;
 2. split the rest into connected components on a k-d tree (neighbours closer than a few
    times the typical point spacing, :func:`connected_components`);
 3. in every component large enough, find spheres one after the other by RANSAC with the
@@ -26,6 +26,7 @@ from transpec3d.geometry.fit import PlaneFit, SphereFit, fit_plane, fit_sphere
 
 _LINK_SPACINGS = 4.0
 _MAX_SPHERES_PER_COMPONENT = 4
+_FLAT_RMS_FRACTION = 0.3
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,7 +56,9 @@ def remove_planes(points: np.ndarray, threshold: float, *, min_fraction: float =
     threshold : float
         Inlier distance of a plane (mm).
     min_fraction : float
-        A plane is removed only while it holds at least this share of the remaining points.
+        A plane is removed only while it holds at least this share of the remaining points
+        and its inliers are flat (RMS below 0.3 `threshold`; a strip of a cylinder or a
+        sphere inside the band is not).
     max_planes : int
         Upper bound on the planes removed.
     seed : int
@@ -79,7 +82,10 @@ def remove_planes(points: np.ndarray, threshold: float, *, min_fraction: float =
             plane = fit_plane(points[candidates], ransac_threshold=threshold, seed=seed + index)
         except TranspecError:
             break
-        if plane.inlier_count < min_fraction * len(candidates):
+        # A curved surface crossing the band fills it evenly (RMS about threshold / √3); a
+        # real plane's residuals are the sensor noise, far inside it.
+        if (plane.inlier_count < min_fraction * len(candidates)
+                or plane.rms > _FLAT_RMS_FRACTION * threshold):
             break
         mask = np.zeros(len(points), dtype=bool)
         mask[candidates[plane.inliers]] = True

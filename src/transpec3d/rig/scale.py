@@ -14,10 +14,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from transpec3d.errors import TranspecError
-from transpec3d.geometry.fit import SphereFit
+from transpec3d.geometry.fit import SphereFit, fit_sphere
 from transpec3d.geometry.segment import segment_spheres
 
 _RADIUS_TOLERANCE_MM = 0.5
+_FIXED_RADIUS_ROUNDS = 2
+_ROD_CONE_DEG = 40.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,9 +29,9 @@ class SphereBarFit:
     Attributes
     ----------
     spheres : tuple of SphereFit
-        The two sphere fits.
+        The two sphere fits (free radius: probing errors form and size).
     distance : float
-        Measured centre distance (mm, sensor2's lengths).
+        Measured centre distance (mm, sensor2's lengths), from the fixed-radius centres.
     nominal_distance : float
         Calibrated centre distance (mm).
     """
@@ -50,7 +52,7 @@ class SphereBarFit:
 
     @property
     def midpoint(self) -> np.ndarray:
-        """Middle of the two centres (mm), where this pose samples the scale."""
+        """Middle of the two free-fit centres (mm), where this pose samples the scale."""
         return (self.spheres[0].centre + self.spheres[1].centre) / 2.0
 
 
@@ -86,11 +88,18 @@ def fit_sphere_bar(points: np.ndarray, distance_mm: float, diameters_mm, *,
                    fit_threshold: float, seed: int = 0) -> SphereBarFit:
     """Find the bar's two spheres in a scan and measure their centre distance.
 
+    The spheres are found and characterised with free radii; the distance comes from
+    centres refitted with the radius fixed to the calibrated one in sensor2's lengths
+    (nominal / scale, iterated with the scale), which removes the strong correlation of
+    centre and radius on a visible cap and makes the distance several times more precise;
+    the refit leaves out each sphere's points within 40° of the rod's direction.
+
     Raises
     ------
     TranspecError
         Fewer than two spheres of the nominal diameters in the scan.
     """
+    points = np.asarray(points, dtype=float)
     radius = float(np.mean(diameters_mm)) / 2.0
     spheres = segment_spheres(points, radius, fit_threshold=fit_threshold,
                               radius_tolerance=_RADIUS_TOLERANCE_MM, seed=seed).spheres
@@ -98,9 +107,24 @@ def fit_sphere_bar(points: np.ndarray, distance_mm: float, diameters_mm, *,
         raise TranspecError(f"found {len(spheres)} of the 2 bar spheres of diameter "
                             f"{2 * radius:.3f} mm")
     first, second = spheres[:2]
-    distance = float(np.linalg.norm(first.centre - second.centre))
+    centres = [first.centre, second.centre]
+    for _ in range(_FIXED_RADIUS_ROUNDS):
+        scale = float(distance_mm) / np.linalg.norm(centres[0] - centres[1])
+        centres = [fit_sphere(_away_from_rod(points[s.inliers], own, other),
+                              radius=radius / scale).centre
+                   for s, own, other in ((first, *centres), (second, *centres[::-1]))]
+    distance = float(np.linalg.norm(centres[0] - centres[1]))
     return SphereBarFit(spheres=(first, second), distance=distance,
                         nominal_distance=float(distance_mm))
+
+
+def _away_from_rod(points: np.ndarray, centre: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """Drop the points of a bar sphere within the cone around the rod's attachment, where
+    the rod's own surface comes close to the sphere's and would pull the centre inwards."""
+    towards = (other - centre) / np.linalg.norm(other - centre)
+    offsets = points - centre
+    cosine = offsets @ towards / np.linalg.norm(offsets, axis=1)
+    return points[cosine < np.cos(np.deg2rad(_ROD_CONE_DEG))]
 
 
 def fit_scale_model(positions: np.ndarray, factors: np.ndarray) -> ScaleModel:
