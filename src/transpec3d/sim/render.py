@@ -22,7 +22,7 @@ from transpec3d.sim.lighting import emitter_positions  # noqa: F401  (API of the
 from transpec3d.sim.trace import PackedScene, camera_rays
 
 EXPOSURE_DN = 255.0
-AMBIENT_IRRADIANCE = 0.15
+AMBIENT_IRRADIANCE = 0.25
 FULL_WELL_ELECTRONS = 10000.0
 READ_NOISE_DN = 1.0
 _DIRECTION_CACHE: dict[tuple, np.ndarray] = {}
