@@ -6,9 +6,11 @@ components of the object–scene graph ("groups"); a scene without objects is a 
 own. Each group belongs to the stratum of its scenes' category ``(top, sub)`` (the most
 common one when its scenes disagree). Within each stratum, groups are assigned largest first
 (ties in a seeded random order) to the split with the largest deficit, in scenes: its target
-share of the stratum minus what it holds there, plus its share of all scenes assigned so far
-(this group included) minus what it holds overall. The second term keeps many small strata
-from all landing in ``train``.
+share of the stratum minus what it holds there (weighted by ``1 - 1/groups`` of the stratum,
+so that a stratum of one group, which cannot be split, does not pull toward ``train``), plus
+its share of all scenes assigned so far (this group included) minus what it holds overall.
+The second term keeps many small strata from all landing in ``train``; ties go to the
+split furthest below its overall target relative to that target.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from transpec3d.errors import TranspecError
 
 SPLIT_NAMES = ("train", "val", "test")
 DEFAULT_RATIOS = (0.7, 0.2, 0.1)
-# Achieved shares further than this from the targets earn a warning.
+# Achieved shares further than this (or than half a scene) from the targets earn a warning.
 RATIO_TOLERANCE = 0.05
 
 
@@ -147,13 +149,16 @@ def assign_splits(scenes: list[dict], ratios=DEFAULT_RATIOS, seed: int = 0) -> S
     for stratum in sorted(strata):
         stratum_groups = sorted(strata[stratum], key=lambda g: (-len(g), tie_order[tuple(g)]))
         stratum_size = sum(len(g) for g in stratum_groups)
+        # a stratum of one group cannot be split: only the global balance decides there
+        weight = 1.0 - 1.0 / len(stratum_groups)
         counts = np.zeros(3)
         for group in stratum_groups:
             deficit = np.asarray(ratios) * stratum_size - counts
             global_deficit = np.asarray(ratios) * (overall.sum() + len(group)) - overall
             choice = max(range(3), key=lambda s: (ratios[s] > 0,
-                                                  round(deficit[s] + global_deficit[s], 9),
-                                                  round(global_deficit[s], 9), -s))
+                                                  round(weight * deficit[s] + global_deficit[s], 9),
+                                                  round(global_deficit[s] / max(ratios[s], 1e-12), 9),
+                                                  -s))
             counts[choice] += len(group)
             overall[choice] += len(group)
             for scene_id in group:
@@ -174,8 +179,10 @@ def assign_splits(scenes: list[dict], ratios=DEFAULT_RATIOS, seed: int = 0) -> S
 
 
 def _warnings(achieved: dict, ratios: tuple, groups: list, total: int) -> list[str]:
+    # with N scenes no split can be closer than half a scene to its target
+    tolerance = max(RATIO_TOLERANCE, 0.5 / total + 1e-9)
     off = [name for name, target in zip(SPLIT_NAMES, ratios, strict=True)
-           if abs(achieved[name] - target) > RATIO_TOLERANCE]
+           if abs(achieved[name] - target) > tolerance]
     if not off:
         return []
     largest = groups[0]

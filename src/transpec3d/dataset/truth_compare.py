@@ -168,21 +168,92 @@ def compare_scene(gt: np.ndarray, truth: np.ndarray, instances: np.ndarray,
                            int((background_interior & has_gt).sum()))
 
 
+def truth_in_rectification(truth_left: np.ndarray, labels: dict, rig_truth: Rig, calib):
+    """Resample the simulator's truth into the rectified geometry of a data set.
+
+    The truth lives in the *true* rectification; a data set's images are rectified with the
+    *calibrated* one, and its ground truth must match those images. For every rectified
+    left pixel of `calib` this finds the raw left pixel it was sampled from, the truth at
+    that raw pixel (through the true model), the truth's right-image correspondence, and
+    where that raw right pixel lands in `calib`'s rectified right image. The disparity
+    between the two is what the data set's ground truth should be.
+
+    Parameters
+    ----------
+    truth_left : ndarray (H_t, W_t)
+        Analytic left-view disparity in the true rectification (px), NaN invalid.
+    labels : dict of str -> ndarray (H_t, W_t)
+        Integer maps in the true rectified left view (instances, materials, ...), sampled
+        at the nearest pixel.
+    rig_truth : Rig
+    calib : StereoCalibration
+        The data set's (calibrated) rectification.
+
+    Returns
+    -------
+    disparity : ndarray (H, W) float64
+        Truth disparity in `calib`'s rectified views (px), NaN invalid.
+    labels : dict of str -> ndarray (H, W)
+    row_error : ndarray (H, W)
+        Vertical offset (px) of the correspondence in `calib`'s rectified right image: the
+        rectification error of the calibration.
+    """
+    true = rig_truth.sensor2
+    width, height = calib.rect_size
+    map_x, map_y = cv2.initUndistortRectifyMap(calib.K1, calib.D1, calib.R1, calib.P1,
+                                               calib.rect_size, cv2.CV_32FC1)
+    raw_left = np.column_stack([map_x.ravel(), map_y.ravel()]).astype(np.float64)
+    true_rect = _raw_to_rectified(raw_left, true.K1, true.D1, true.R1, true.P1)
+    u_t = true_rect[:, 0].reshape(height, width).astype(np.float32)
+    v_t = true_rect[:, 1].reshape(height, width).astype(np.float32)
+    d_t = cv2.remap(truth_left.astype(np.float32), u_t, v_t, cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_CONSTANT, borderValue=float("nan")).astype(np.float64)
+    valid = np.isfinite(d_t).ravel()
+    P2 = np.asarray(true.P2)
+    rays = np.column_stack([(u_t.ravel()[valid] - d_t.ravel()[valid] - P2[0, 2]) / P2[0, 0],
+                            (v_t.ravel()[valid] - P2[1, 2]) / P2[1, 1], np.ones(valid.sum())])
+    disparity = np.full(width * height, np.nan)
+    row_error = np.full(width * height, np.nan)
+    if valid.any():
+        rays_right = rays @ np.asarray(true.R2)  # rectified right frame -> right camera
+        raw_right, _ = cv2.projectPoints(rays_right, np.zeros(3), np.zeros(3), true.K2, true.D2)
+        rect_right = _raw_to_rectified(raw_right.reshape(-1, 2), calib.K2, calib.D2, calib.R2,
+                                       calib.P2)
+        columns = np.tile(np.arange(width, dtype=np.float64), height)[valid]
+        rows = np.repeat(np.arange(height, dtype=np.float64), width)[valid]
+        disparity[valid] = columns - rect_right[:, 0]
+        row_error[valid] = rect_right[:, 1] - rows
+    resampled = {name: cv2.remap(np.asarray(values), u_t, v_t, cv2.INTER_NEAREST,
+                                 borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+                 for name, values in labels.items()}
+    return disparity.reshape(height, width), resampled, row_error.reshape(height, width)
+
+
+def _raw_to_rectified(raw: np.ndarray, K, D, R, P) -> np.ndarray:
+    """Raw pixel positions (N, 2) -> rectified positions (N, 2), iterated to convergence."""
+    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+    points = cv2.undistortPointsIter(np.ascontiguousarray(raw, dtype=np.float64).reshape(-1, 1, 2),
+                                     np.asarray(K), np.asarray(D), np.asarray(R), np.asarray(P),
+                                     criteria)
+    return points.reshape(-1, 2)
+
+
 def rig_errors(estimate: Rig, truth: Rig, points_wcs: np.ndarray, table_angle_deg: float) -> dict:
     """Calibration errors of a rig against the true one.
 
     Besides the parameters (axis, Δα, the two wcs poses, focal length and baseline), the
     end-to-end error that matters for ground truth: points of the measuring volume, scanned
-    by sensor1 at table angle 0, carried into sensor2's rectified images at
-    `table_angle_deg` by each rig and projected with its own P1/P2.
+    by sensor1 at table angle 0 and imaged by sensor2 at `table_angle_deg`, are carried
+    into the calibrated rectified views by the calibrated rig, and compared with where the
+    true rig puts them in the raw images, mapped into the same calibrated rectified views.
 
     Returns
     -------
     dict
         ``axis_direction_deg``, ``axis_offset_mm`` (distance of the true axis point from the
         estimated axis line), ``delta_alpha_deg``, ``wcs_gt_mm``/``wcs_gt_deg``,
-        ``wcs_s_mm``/``wcs_s_deg``, ``focal_px``, ``baseline_mm``, and the largest image
-        errors over the points ``x_px``, ``y_px``, ``disparity_px``.
+        ``wcs_s_mm``/``wcs_s_deg``, ``focal_px`` (rectified), ``baseline_mm``, and the
+        largest errors over the points ``x_px``, ``y_px``, ``disparity_px``.
     """
     from transpec3d.geometry.transform import transform_difference
     from transpec3d.stereo.disparity import project_to_rectified
@@ -201,11 +272,21 @@ def rig_errors(estimate: Rig, truth: Rig, points_wcs: np.ndarray, table_angle_de
         errors[f"{name}_mm"], errors[f"{name}_deg"] = translation, float(np.degrees(rotation))
     errors["focal_px"] = estimate.sensor2.focal - truth.sensor2.focal
     errors["baseline_mm"] = estimate.sensor2.baseline - truth.sensor2.baseline
+
     points_gt = apply_transform(truth.T_wcs_to_gt, points_wcs)
-    projected = [project_to_rectified(apply_transform(rig.T_gt_to_s_rect(table_angle_deg), points_gt),
-                                      rig.sensor2) for rig in (estimate, truth)]
-    both = projected[0].valid & projected[1].valid
-    for key, field_name in (("x_px", "x_left"), ("y_px", "y"), ("disparity_px", "disparity")):
-        difference = getattr(projected[0], field_name)[both] - getattr(projected[1], field_name)[both]
-        errors[key] = float(np.max(np.abs(difference))) if both.any() else float("nan")
+    calib, true = estimate.sensor2, truth.sensor2
+    predicted = project_to_rectified(
+        apply_transform(estimate.T_gt_to_s_rect(table_angle_deg), points_gt), calib)
+    points_s = apply_transform(truth.T_gt_to_s(table_angle_deg), points_gt)
+    raw_left, _ = cv2.projectPoints(points_s, np.zeros(3), np.zeros(3), true.K1, true.D1)
+    raw_right, _ = cv2.projectPoints(points_s @ np.asarray(true.R).T + np.asarray(true.T),
+                                     np.zeros(3), np.zeros(3), true.K2, true.D2)
+    left = _raw_to_rectified(raw_left.reshape(-1, 2), calib.K1, calib.D1, calib.R1, calib.P1)
+    right = _raw_to_rectified(raw_right.reshape(-1, 2), calib.K2, calib.D2, calib.R2, calib.P2)
+    ok = predicted.valid
+    differences = {"x_px": predicted.x_left[ok] - left[ok, 0],
+                   "y_px": predicted.y[ok] - left[ok, 1],
+                   "disparity_px": predicted.disparity[ok] - (left[ok, 0] - right[ok, 0])}
+    for key, difference in differences.items():
+        errors[key] = float(np.max(np.abs(difference))) if ok.any() else float("nan")
     return errors

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import json
+import multiprocessing
 import os
 import re
 import shutil
@@ -335,7 +336,13 @@ def _run(task: _SceneTask, jobs: list, workers):
         for job in jobs:
             yield task(job)
         return
-    with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+    # Not fork: forking a process whose numba kernels already started OpenMP threads (TMRP,
+    # the simulator) is unsafe and aborts the child. A fork server is a fresh process that
+    # imports this module once; the workers fork from it.
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([__name__])
+    with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
+                                                mp_context=context) as pool:
         futures = [pool.submit(task, job) for job in jobs]
         try:
             for future in concurrent.futures.as_completed(futures):

@@ -3,8 +3,9 @@
 1. **simulate** a small capture (calibration scans, scenes, ``truth/``);
 2. **calibrate** the rig from the calibration scans alone (not from the truth);
 3. **annotate** the scenes with the calibrated rig; **split** the data set;
-4. **compare** the ground truth with the simulator's analytic truth
-   (:mod:`transpec3d.dataset.truth_compare`) and the calibrated rig with the true one;
+4. **compare** the ground truth with the simulator's analytic truth, resampled into the
+   data set's (calibrated) rectification (:mod:`transpec3d.dataset.truth_compare`), and the
+   calibrated rig with the true one;
 5. **stereo**: run a classical matcher (OpenCV SGBM) on the rectified images and score it per
    material against the truth — it fails on transparent objects, where the ground truth is
    exact.
@@ -26,6 +27,7 @@ from transpec3d.dataset.truth_compare import (
     compare_scene,
     rig_errors,
     seen_by_sensor1,
+    truth_in_rectification,
 )
 from transpec3d.errors import TranspecError
 from transpec3d.io.image import read_image
@@ -149,7 +151,8 @@ def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: 
     result.calibration = rig_errors(calibration.rig, rig_truth, _volume_points(result.capture), angle)
     comparisons, per_scene = [], []
     for entry in manifest.scenes:
-        comparison, truth_maps = _compare_with_truth(result, entry, rig_truth)
+        comparison, truth_maps = _compare_with_truth(result, entry, rig_truth,
+                                                     calibration.rig.sensor2)
         comparisons.append(comparison)
         per_scene.append((entry, truth_maps))
     result.truth = TruthComparison.pool(comparisons)
@@ -181,18 +184,22 @@ def _volume_points(capture: Path) -> np.ndarray:
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
-def _compare_with_truth(result: DemoResult, entry, rig_truth):
+def _compare_with_truth(result: DemoResult, entry, rig_truth, calib):
+    """Scene figures, with the truth resampled into the data set's (calibrated) geometry."""
     truth_dir = result.capture / "truth" / "scenes" / entry.id
     truth = read_pfm(truth_dir / "disp0.pfm")
-    instances = read_image(truth_dir / "instances.png")
-    materials = read_image(truth_dir / "materials.png")
     cloud = read_ply(result.capture / "scenes" / entry.id / "sensor1.ply",
                      properties=["x", "y", "z", "raster_x", "raster_y"])
     points = np.column_stack([cloud["x"], cloud["y"], cloud["z"]])
     raster = np.column_stack([cloud["raster_x"], cloud["raster_y"]])
     seen = seen_by_sensor1(truth, rig_truth, entry.table_angle_deg, points, raster)
+    labels = {"instances": read_image(truth_dir / "instances.png"),
+              "materials": read_image(truth_dir / "materials.png"), "seen": seen.astype(np.uint8)}
+    truth, labels, _ = truth_in_rectification(truth, labels, rig_truth, calib)
     gt = read_pfm(scene_dir(result.dataset, entry.id) / "disp0GT.pfm")
-    return compare_scene(gt, truth, instances, materials, seen), (truth, instances, materials, gt)
+    comparison = compare_scene(gt, truth, labels["instances"], labels["materials"],
+                               labels["seen"] > 0)
+    return comparison, (truth, labels["instances"], labels["materials"], gt)
 
 
 def _material_rows(result: DemoResult, per_scene) -> dict:
