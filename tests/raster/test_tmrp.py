@@ -137,6 +137,26 @@ def test_zero_width_clamped_box_skips_the_triangle():
     assert np.all(np.isnan(image))
 
 
+def test_degenerate_triangles_give_no_candidates():
+    # TL, TR, BL on the line y = x: triangle (TL, TR, BL) has no area; the sliver path
+    # (full box, no early stop) must still find the other triangles' pixels.
+    positions = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 2.0]])
+    raster = np.array([[0, 0], [1, 0], [0, 1], [1, 1]])
+    values = np.array([1.0, 2.0, 3.0, 4.0])
+    image, counts = tmrp(positions, values, raster, (3, 3), "none", return_counts=True)
+    alone, alone_counts = tmrp(positions[1:], values[1:], raster[1:], (3, 3), "none",
+                               return_counts=True)
+    # Without TL only (TR, BL, BR) remains, which is triangle 2 of the full cell; the full
+    # cell adds triangles 3 (BL, BR, TL) and 4 (BR, TL, TR) on the same pixels.
+    assert np.all(counts >= alone_counts)
+    valid = ~np.isnan(alone)
+    np.testing.assert_array_equal(~np.isnan(image), counts > 0)
+    assert np.all(np.isfinite(image[valid]))
+    collinear, collinear_counts = tmrp(positions[:3], values[:3], raster[:3], (3, 3),
+                                       "none", return_counts=True)
+    assert collinear_counts.sum() == 0 and np.all(np.isnan(collinear))
+
+
 def two_overlapping_surfaces():
     """Raster columns 0-1 (value 5) and 3-4 (value 9) seen on the same 3x3 pixels.
 

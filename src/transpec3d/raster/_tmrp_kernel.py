@@ -59,7 +59,7 @@ HIGH_RY = 5
 N_SPAN_COLUMNS = 6
 
 TILE_SHIFT = 3  # conflict tiles of 8×8 pixels
-# Triangles with |twice the area| below this times (width + largest |coordinate|)² are
+# Triangles with |twice the area| below this times (W + H + largest |coordinate|)² are
 # slivers: rounding errors of the edge signs (~1e-15 relative) may reach their area.
 _SLIVER_RATIO = 1e-12
 # Pixels this far (px) outside the vertices' x or y range are still tested exactly.
