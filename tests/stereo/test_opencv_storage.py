@@ -76,6 +76,14 @@ def test_plain_yaml_layouts(tmp_path, truth):
     _check(read_stereo_parameters(path), truth, alpha=1.0)
 
 
+def test_standard_yaml_directive_is_plain_yaml(tmp_path, truth):
+    path = tmp_path / "sensor2.yaml"
+    save_yaml(path, {key: truth[key] for key in ("K1", "D1", "K2", "D2", "R", "T")}
+              | {"image_size": list(truth["raw_size"])})
+    path.write_text("%YAML 1.1\n---\n" + path.read_text())
+    _check(read_stereo_parameters(path), truth)
+
+
 def test_rotation_printed_with_few_digits_is_made_orthonormal(tmp_path, truth):
     path = tmp_path / "sensor2.yaml"
     values = {key: truth[key] for key in ("K1", "D1", "K2", "D2", "T")}

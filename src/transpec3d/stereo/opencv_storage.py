@@ -2,7 +2,7 @@
 
 Three layouts are accepted, told apart by the file's first characters:
 
-* OpenCV FileStorage YAML (``%YAML:1.0``, matrices tagged ``!!opencv-matrix``) and
+* OpenCV FileStorage YAML (``%YAML:1.0`` or matrices tagged ``!!opencv-matrix``) and
   FileStorage XML (``<?xml`` / ``<opencv_storage>``), read with ``cv2.FileStorage``;
 * plain YAML, matrices as nested lists (``[[fx, 0, cx], ...]``), flat row-major lists or
   ``{rows, cols, data}`` mappings.
@@ -108,7 +108,9 @@ def read_stereo_parameters(path: str | os.PathLike) -> StereoParameters:
         raise InputError(path, "no such file (expected the sensor2 stereo calibration)")
     with open(path, "rb") as file:
         head = file.read(4096).lstrip()
-    is_storage = head.startswith((b"%YAML", b"<?xml", b"<opencv_storage")) or (
+    # OpenCV writes "%YAML:1.0" (a colon, which PyYAML rejects); a standard "%YAML 1.1"
+    # directive without OpenCV tags is plain YAML.
+    is_storage = head.startswith((b"%YAML:", b"<?xml", b"<opencv_storage")) or (
         b"!!opencv-matrix" in head)
     values = _read_storage(path) if is_storage else load_yaml(path)
     try:
