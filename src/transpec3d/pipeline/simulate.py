@@ -109,7 +109,6 @@ def simulate_capture(out_dir: str | os.PathLike, *, scenes: int = 4, lightings: 
     else:
         config = default_sim_config()
     rig = build_true_rig(config, scale)
-    root = _prepare_output(Path(out_dir))
     lighting_ids = list(range(lightings))
     if scene_files:
         scene_list = [writer.read_scene_file(path, config, scene_id=f"scene_{i:03d}",
@@ -117,6 +116,7 @@ def simulate_capture(out_dir: str | os.PathLike, *, scenes: int = 4, lightings: 
                       for i, path in enumerate(scene_files)]
     else:
         scene_list = generate_scenes(scenes, seed, config, rig, lightings=lighting_ids)
+    root = _prepare_output(Path(out_dir))
     result = SimResult(capture=root, rig=rig, scenes=scene_list)
     total = 3 + len(scene_list)
     done = 0
