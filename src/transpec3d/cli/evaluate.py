@@ -22,7 +22,8 @@ _TABLE_METRICS = (("density", "dens %"), ("mae", "EPE"), ("rmse", "RMSE"), ("bad
 @click.option("--resolution", type=click.Choice(["full", "half", "quarter"]), default="full", show_default=True)
 @click.option("--missing", type=click.Choice(["bad", "fill", "ignore"]), default="bad", show_default=True,
               help="Missing predictions: bad (Middlebury), fill (KITTI background interpolation), ignore.")
-@click.option("-o", "--out", type=click.Path(), help="Results folder [DATASET/evaluation/<method>_<resolution>].")
+@click.option("-o", "--out", type=click.Path(),
+              help="Results folder [DATASET/evaluation/<method>_<resolution>, where report looks].")
 @click.option("--png-scale", type=float, help="Value scale of grey+alpha PNG predictions without a scale chunk.")
 @click.option("--gt", "gt_path", type=click.Path(), help="Score one pair: ground-truth file ...")
 @click.option("--pred", "pred_path", type=click.Path(), help="... and prediction file.")
