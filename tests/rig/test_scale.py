@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from transpec3d.errors import TranspecError
-from transpec3d.rig.scale import fit_scale_model, fit_sphere_bar
+from transpec3d.rig.scale import decide_scale, fit_scale_model, fit_sphere_bar
 
 
 def _synthetic():
@@ -42,10 +42,27 @@ def test_scale_model_grows_with_the_poses():
     exact = 1.0 + 1e-6 * positions[:, 2] - 2e-7 * positions[:, 0] + 3e-7 * positions[:, 1]
     model = fit_scale_model(positions, exact)
     assert model.terms == ("1", "x", "y", "z") and model.rms < 1e-12
-    np.testing.assert_allclose(model.coefficients, [1.0, -2e-7, 3e-7, 1e-6], atol=1e-12)
+    # Coefficients about the mean position of the poses.
+    at_origin = 1.0 + np.array([1e-6, -2e-7, 3e-7]) @ positions.mean(axis=0)[[2, 0, 1]]
+    np.testing.assert_allclose(model.coefficients, [at_origin, -2e-7, 3e-7, 1e-6], atol=1e-12)
     np.testing.assert_allclose(model.predict([0.0, 0.0, 1000.0]), [1.001], atol=1e-12)
     depth = fit_scale_model(positions[:3], 1.0 + 1e-6 * positions[:3, 2])
     assert depth.terms == ("1", "z") and depth.rms < 1e-12
     constant = fit_scale_model(positions[:2], [1.0002, 1.0004])
     assert constant.terms == ("1",) and constant.coefficients[0] == pytest.approx(1.0003)
     assert constant.rms == pytest.approx(1e-4)
+
+
+def test_scale_decision():
+    noisy_one = [0.99989, 1.00007, 0.99996, 0.99997]  # the mean is within noise of 1
+    auto = decide_scale(noisy_one)
+    assert not auto.applied and auto.factor == 1.0
+    assert auto.mean == pytest.approx(0.9999725) and auto.standard_error == pytest.approx(
+        np.std(noisy_one, ddof=1) / 2)
+    assert decide_scale(noisy_one, "always").factor == pytest.approx(0.9999725)
+    real = decide_scale([1.00039, 1.00042, 1.00041])
+    assert real.applied and real.factor == pytest.approx(1.0004067, abs=1e-7)
+    assert decide_scale([1.0003]).applied  # one pose: its noise is unknown
+    assert not decide_scale([1.0003], "never").applied
+    with pytest.raises(TranspecError, match="scale policy"):
+        decide_scale([1.0], "sometimes")

@@ -2,9 +2,10 @@
 
 DESIGN.md §4.4: origin = mean of the four centres s0..s3; ``u = (s1-s0)/|s1-s0|``,
 ``t = (s2-s0)/|s2-s0|``, ``w = t × u`` normalised, ``v = w × u``; ``R = [u v w]`` (columns)
-gives ``T_wcs_to_sensor = [[R, origin], [0, 1]]``. The fitted centres are put into the order
-s0..s3 of the nominal layout by comparing pairwise distances, which do not depend on the
-sensor's frame.
+gives ``T_wcs_to_sensor = [[R, origin], [0, 1]]`` (:func:`frame_from_centres`). The fitted
+centres are put into the order s0..s3 of the nominal layout by comparing pairwise
+distances, which do not depend on the sensor's frame; :func:`frame_from_layout` then gives
+the same frame from all four centres by a least-squares fit of the nominal layout.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from itertools import permutations
 import numpy as np
 
 from transpec3d.errors import TranspecError
+from transpec3d.geometry.fit import fit_rigid
 from transpec3d.geometry.transform import make_transform
 
 _PAIRS = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
@@ -31,6 +33,20 @@ def frame_from_centres(centres: np.ndarray) -> np.ndarray:
     w = _unit(np.cross(t, u))
     v = np.cross(w, u)
     return make_transform(np.column_stack([u, v, w]), centres.mean(axis=0))
+
+
+def frame_from_layout(fitted: np.ndarray, nominal: np.ndarray) -> np.ndarray:
+    """``T_wcs_to_sensor`` (4, 4) from fitted centres (4, 3) in the nominal order s0..s3.
+
+    The nominal layout is fitted rigidly onto the four centres (least squares) and carries
+    its own §4.4 frame along: ``fit_rigid(nominal, fitted) @ frame_from_centres(nominal)``.
+    For centres that are exactly the nominal layout moved this *is*
+    :func:`frame_from_centres` of the centres; with noise all four centres share in the
+    orientation instead of three, and a specimen that deviates from its nominal layout
+    deviates the same way in every sensor, so the frames of two sensors stay consistent.
+    """
+    nominal = np.asarray(nominal, dtype=float)
+    return fit_rigid(nominal, fitted) @ frame_from_centres(nominal)
 
 
 def pairwise_distances(centres: np.ndarray) -> np.ndarray:

@@ -8,7 +8,10 @@ Inputs (pinned names, all under the capture directory):
   measured Δα; ``axis_scan_angles_deg`` optional, checked against the fitted angles;
   ``prism_steps`` optional, gives steps per degree); ``stereo_calibration`` (passed to
   :func:`transpec3d.stereo.checkerboard.calibrate_from_capture`); optional
-  ``calibration: {fit_threshold_mm: 0.15}``, the RANSAC inlier distance of every fit.
+  ``calibration: {fit_threshold_mm: 0.15, apply_scale_factor: auto}``: the RANSAC inlier
+  distance of every fit, and whether the sphere-bar scale factor is applied (``auto``:
+  when it differs from 1 by more than three standard errors, see
+  :func:`transpec3d.rig.scale.decide_scale`; ``always``; ``never``).
 - ``calibration/sensor2.yaml`` or ``calibration/stereo/left_NNN.png`` + ``right_NNN.png``;
 - ``calibration/axis/sphere_NN.ply`` (≥ 3, sensor1, in turning order);
 - ``calibration/angle/prism_0.ply``, ``prism_1.ply`` (sensor1);
@@ -18,7 +21,8 @@ Inputs (pinned names, all under the capture directory):
 
 Order: sensor2's calibration; the wcs in sensor1 (``T_wcs_to_gt``); the axis from the ball
 centres (gt, then wcs); Δα from the prism faces about that axis; sensor2's scale factor from
-the sphere bars; sensor2's hemisphere scan, multiplied by the scale factor, gives the
+the sphere bars (1.0 without them or when not applied); sensor2's hemisphere scan,
+multiplied by the scale factor, gives the
 specimen pose ``T_spec_to_s`` and ``T_wcs_to_s = T_spec_to_s · M(α_S)⁻¹``. Every fit's
 residuals and the VDI/VDE 2634-2 style figures go into ``rig.residuals`` and the report.
 The capture's ``background`` and ``measuring_volume_wcs`` keys are not used here: the
@@ -46,7 +50,9 @@ from transpec3d.rig.axis import MIN_AXIS_SCANS, AxisFit, ball_fit, turning_axis
 from transpec3d.rig.chain import wcs_in_sensor2
 from transpec3d.rig.model import MonoCamera, Rig, TurningAxis
 from transpec3d.rig.rigfile import save_rig
-from transpec3d.rig.scale import SphereBarFit, fit_scale_model, fit_sphere_bar
+from transpec3d.rig.scale import (
+    SCALE_POLICIES, SphereBarFit, decide_scale, fit_scale_model, fit_sphere_bar,
+)
 from transpec3d.rig.wcs import WcsFit, fit_wcs
 
 DEFAULT_FIT_THRESHOLD_MM = 0.15
@@ -130,7 +136,9 @@ def calibrate_capture(capture_dir: str | os.PathLike, *,
         table, "prism_steps", float, capture_path, where="table") / delta_alpha
 
     bars = _fit_sphere_bars(calibration / "spherebar", specimens, capture_path, threshold, say)
-    scale_factor = float(np.mean([bar.scale for bar in bars])) if bars else 1.0
+    decision = decide_scale([bar.scale for bar in bars], _scale_policy(capture, capture_path)) \
+        if bars else None
+    scale_factor = decision.factor if bars else 1.0
 
     say("wcs from sensor2's hemisphere scan")
     specimen_angle = (require(table, "specimen_angle_deg", float, capture_path, where="table")
@@ -151,7 +159,7 @@ def calibrate_capture(capture_dir: str | os.PathLike, *,
     if bars:
         residuals["sphere_bar"] = characterise.sphere_bar_figures(
             bars, fit_scale_model(np.array([b.midpoint for b in bars]), [b.scale for b in bars]),
-            specimens["sphere_bar"]["diameters_mm"])
+            decision, specimens["sphere_bar"]["diameters_mm"])
     rig = Rig(sensor2=stereo, axis=TurningAxis(point=axis_point, direction=axis_direction),
               delta_alpha_deg=delta_alpha, specimen_angle_deg=float(specimen_angle),
               T_wcs_to_gt=T_wcs_to_gt, T_wcs_to_s=T_wcs_to_s, scale_factor=scale_factor,
@@ -178,6 +186,15 @@ def _fit_threshold(capture: dict, path: Path) -> float:
     if not value > 0:
         raise InputError(path, f"calibration.fit_threshold_mm: must be > 0, got {value}")
     return value
+
+
+def _scale_policy(capture: dict, path: Path) -> str:
+    section = capture.get("calibration") or {}
+    policy = section.get("apply_scale_factor", "auto")
+    if policy not in SCALE_POLICIES:
+        raise InputError(path, f"calibration.apply_scale_factor: expected one of "
+                               f"{', '.join(SCALE_POLICIES)}, got {policy!r}")
+    return policy
 
 
 def _read_cloud(path: Path, what: str) -> np.ndarray:
@@ -353,9 +370,13 @@ def _tables(rig: Rig, wcs_gt: WcsFit, wcs_s: WcsFit) -> list[ReportTable]:
         model = bar["scale_model"]
         rows = [(f"pose {i}", f"{f:.7f}", um(e)) for i, (f, e) in enumerate(
             zip(bar["scale_factors"], bar["spacing_error_mm"]))]
-        terms = " + ".join(f"{c:.3g}·{t}" if t != "1" else f"{c:.7f}"
+        terms = " + ".join(f"{c:.3g}·Δ{t}" if t != "1" else f"{c:.7f}"
                            for t, c in zip(model["terms"], model["coefficients"]))
         rows.append(("model", terms, f"residual RMS {model['residual_rms']:.2e}"))
+        error = bar["scale_factor_standard_error"]
+        rows.append(("mean", f"{bar['scale_factor_mean']:.7f}",
+                     ("applied" if bar["scale_factor_applied"] else "not applied")
+                     + ("" if error is None else f" (standard error {error:.1e})")))
         tables.append(ReportTable("Sphere bar (sensor2)", ("pose", "scale factor",
                                                            "spacing error S_D (µm)"), rows))
     stereo = r["sensor2_calibration"]

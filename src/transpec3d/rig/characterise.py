@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from transpec3d.geometry.fit import PlaneFit, SphereFit
-from transpec3d.rig.scale import ScaleModel, SphereBarFit
+from transpec3d.rig.scale import ScaleDecision, ScaleModel, SphereBarFit
 
 
 def sphere_figures(fit: SphereFit, nominal_diameter: float) -> dict[str, float]:
@@ -43,15 +43,19 @@ def plane_figures(fit: PlaneFit) -> dict[str, float]:
             "inliers": fit.inlier_count}
 
 
-def sphere_bar_figures(bars: list[SphereBarFit], model: ScaleModel,
+def sphere_bar_figures(bars: list[SphereBarFit], model: ScaleModel, decision: ScaleDecision,
                        nominal_diameters) -> dict:
-    """Sphere-spacing errors, per-pose scale factors and the scale model across the volume."""
+    """Sphere-spacing errors, per-pose scale factors, the decision whether to apply their
+    mean, and the scale model across the volume."""
     spheres = [s for bar in bars for s in bar.spheres]
     return {"poses": len(bars),
+            "scale_factor_mean": decision.mean,
+            "scale_factor_standard_error": decision.standard_error,
+            "scale_factor_applied": decision.applied,
             "spacing_error_mm": [bar.spacing_error for bar in bars],
             "spacing_error_max_abs_mm": max(abs(bar.spacing_error) for bar in bars),
             "scale_factors": [bar.scale for bar in bars],
-            "scale_model": {"terms": list(model.terms),
+            "scale_model": {"terms": list(model.terms), "origin_mm": model.origin.tolist(),
                             "coefficients": [float(c) for c in model.coefficients],
                             "residual_rms": model.rms},
             "spheres": spheres_summary(spheres, float(np.mean(nominal_diameters)))}

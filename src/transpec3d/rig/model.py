@@ -70,8 +70,10 @@ class Rig:
         The lab wcs (table angle 0) in sensor1's and in sensor2's frame.
     scale_factor : float
         Sensor2 length correction from the sphere-bar check (nominal / measured centre
-        distance, the mean over the bar poses). It multiplies lengths *measured by
-        sensor2*, i.e. its active-stereo clouds in frame s, about the left camera centre:
+        distance, the mean over the bar poses; 1.0 when ``calibrate`` judged it within its
+        noise of 1, see :func:`transpec3d.rig.scale.decide_scale`). It multiplies lengths
+        *measured by sensor2*, i.e. its active-stereo clouds in frame s, about the left
+        camera centre:
         ``p_true = scale_factor · p_s``. ``transpec3d calibrate`` applies it to
         ``calibration/wcs/sensor2.ply`` before fitting the hemispheres, so ``T_wcs_to_s``
         (and everything chained from it) is in true mm; a consumer of a sensor2 cloud

@@ -63,15 +63,19 @@ class ScaleModel:
     Attributes
     ----------
     terms : tuple of str
-        Names of the terms: ``"1"`` and any of ``"x"``, ``"y"``, ``"z"``.
+        Names of the terms: ``"1"`` and any of ``"x"``, ``"y"``, ``"z"``, the linear ones
+        in coordinates relative to `origin`.
     coefficients : ndarray
-        One per term (per mm for the linear ones).
+        One per term (per mm for the linear ones); the first is the factor at `origin`.
+    origin : ndarray (3,)
+        Mean position of the poses (mm).
     residuals : ndarray (K,)
         Measured minus modelled factor for each pose.
     """
 
     terms: tuple[str, ...]
     coefficients: np.ndarray
+    origin: np.ndarray
     residuals: np.ndarray
 
     @property
@@ -81,7 +85,7 @@ class ScaleModel:
 
     def predict(self, positions: np.ndarray) -> np.ndarray:
         """Modelled factor at positions (N, 3)."""
-        return _design(np.atleast_2d(positions), self.terms) @ self.coefficients
+        return _design(np.atleast_2d(positions) - self.origin, self.terms) @ self.coefficients
 
 
 def fit_sphere_bar(points: np.ndarray, distance_mm: float, diameters_mm, *,
@@ -127,6 +131,53 @@ def _away_from_rod(points: np.ndarray, centre: np.ndarray, other: np.ndarray) ->
     return points[cosine < np.cos(np.deg2rad(_ROD_CONE_DEG))]
 
 
+SCALE_POLICIES = ("auto", "always", "never")
+_SIGNIFICANCE = 3.0
+
+
+@dataclass(frozen=True)
+class ScaleDecision:
+    """The scale factor to apply, from the per-pose factors and a policy.
+
+    Attributes
+    ----------
+    factor : float
+        What to multiply sensor2's lengths by (1.0 when not applied).
+    mean : float
+        Mean of the per-pose factors.
+    standard_error : float or None
+        Standard error of that mean (None for a single pose).
+    applied : bool
+        Whether `factor` is the measured mean.
+    """
+
+    factor: float
+    mean: float
+    standard_error: float | None
+    applied: bool
+
+
+def decide_scale(factors, policy: str = "auto") -> ScaleDecision:
+    """Whether to apply the measured scale factor.
+
+    ``"always"`` applies the mean factor, ``"never"`` keeps 1.0 and only reports it;
+    ``"auto"`` applies it when it differs from 1 by more than three standard errors of the
+    mean over the poses, or when there is a single pose (whose noise cannot be judged).
+    A factor within its own noise of 1 would only add that noise to every length: on a
+    sensor 600 mm away, 3·10⁻⁵ moves the wcs by 18 µm.
+    """
+    if policy not in SCALE_POLICIES:
+        raise TranspecError(f"scale policy must be one of {', '.join(SCALE_POLICIES)}, "
+                            f"got {policy!r}")
+    factors = np.asarray(factors, dtype=float).ravel()
+    mean = float(np.mean(factors))
+    error = float(np.std(factors, ddof=1) / np.sqrt(len(factors))) if len(factors) > 1 else None
+    significant = error is None or abs(mean - 1.0) > _SIGNIFICANCE * error
+    applied = policy == "always" or (policy == "auto" and significant)
+    return ScaleDecision(factor=mean if applied else 1.0, mean=mean, standard_error=error,
+                         applied=applied)
+
+
 def fit_scale_model(positions: np.ndarray, factors: np.ndarray) -> ScaleModel:
     """Least-squares scale model across the volume from K bar poses.
 
@@ -139,9 +190,10 @@ def fit_scale_model(positions: np.ndarray, factors: np.ndarray) -> ScaleModel:
     if len(factors) == 0 or len(positions) != len(factors):
         raise TranspecError("the scale model needs one position per scale factor")
     terms = ("1",) if len(factors) < 3 else ("1", "z") if len(factors) < 5 else ("1", "x", "y", "z")
-    design = _design(positions, terms)
+    origin = positions.mean(axis=0)
+    design = _design(positions - origin, terms)
     coefficients, *_ = np.linalg.lstsq(design, factors, rcond=None)
-    return ScaleModel(terms=terms, coefficients=coefficients,
+    return ScaleModel(terms=terms, coefficients=coefficients, origin=origin,
                       residuals=factors - design @ coefficients)
 
 

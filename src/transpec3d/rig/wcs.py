@@ -1,7 +1,9 @@
 """The world coordinate system seen by one sensor, from its scan of the four hemispheres.
 
 DESIGN.md §4.4: segment the cloud into the four caps, fit a sphere to each, put the centres
-into the nominal order s0..s3 by their pairwise distances, and build the frame from them.
+into the nominal order s0..s3 by their pairwise distances, and build the frame from them
+(the §4.4 frame, from a least-squares fit of the nominal layout onto all four centres:
+:func:`~transpec3d.geometry.frame.frame_from_layout`).
 Applied to sensor1's scan at table angle 0 this gives ``T_wcs_to_gt``; applied to sensor2's
 scan at α_S it gives the pose of the turned specimen, ``T_spec_to_s``.
 """
@@ -14,7 +16,7 @@ import numpy as np
 
 from transpec3d.errors import TranspecError
 from transpec3d.geometry.fit import PlaneFit, SphereFit
-from transpec3d.geometry.frame import CentreMatch, frame_from_centres, match_centres
+from transpec3d.geometry.frame import CentreMatch, frame_from_layout, match_centres
 from transpec3d.geometry.segment import largest_patch, segment_spheres
 
 
@@ -25,7 +27,7 @@ class WcsFit:
     Attributes
     ----------
     T_wcs_to_sensor : ndarray (4, 4)
-        The frame of the fitted centres (§4.4) in the sensor's frame (mm).
+        The §4.4 frame of the specimen in the sensor's frame (mm).
     spheres : list of SphereFit
         The four hemisphere fits in the nominal order s0..s3.
     match : CentreMatch
@@ -76,7 +78,8 @@ def fit_wcs(points: np.ndarray, nominal_centres: np.ndarray, hemisphere_diameter
     candidates = found[:6]
     match = match_centres(np.array([s.centre for s in candidates]), nominal_centres)
     spheres = [candidates[i] for i in match.order]
-    return WcsFit(T_wcs_to_sensor=frame_from_centres(np.array([s.centre for s in spheres])),
+    return WcsFit(T_wcs_to_sensor=frame_from_layout(np.array([s.centre for s in spheres]),
+                                                    nominal_centres),
                   spheres=spheres, match=match,
                   planes=[largest_patch(points, plane, fit_threshold, seed=seed)
                           for plane in segmentation.planes])
