@@ -141,6 +141,22 @@ def test_thin_glass_plate_transmits_fresnel_squared():
     np.testing.assert_allclose(image.ravel(), expected, rtol=2e-3)
 
 
+@pytest.mark.parametrize("flip", [False, True])
+def test_thin_film_passes_the_wall_unbent_from_either_side(flip):
+    film_pose = make_transform(np.eye(3), np.array([0.0, 0.0, 100.0]))
+    film = S.SceneObject("film", "foil", S.Material("foil", "thin_film", refractive_index=1.6),
+                         (S.plane(film_pose, flip=flip),))
+    packed = pack_objects([film], wall(), np.eye(4))
+    image = render_small(packed, np.array([0.0, 0.0, -1.0]), 0.0)
+    origins, d = camera_rays(K_SMALL, None, SIZE, np.eye(4))
+    bare = pack_objects([], wall(), np.eye(4))
+    hits = cast_rays(bare, origins, d)
+    wall_radiance = expected_diffuse(bare, hits.points, hits.t, hits.normals, np.zeros(3), 0.0)
+    r = np.array([fresnel_dielectric(c, 1.0, 1.6) for c in d[:, 2]])
+    np.testing.assert_allclose(image.ravel(), (1 - r) * wall_radiance + r * ENVIRONMENT_RADIANCE,
+                               rtol=1e-5)
+
+
 def test_mirror_shows_the_reflected_wall():
     """A mirror at 45° in front of the camera shows a wall beside it, times its reflectance."""
     mirror_material = S.Material("mirror", "specular", albedo=0.9)

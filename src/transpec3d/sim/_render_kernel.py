@@ -11,7 +11,8 @@ A camera ray follows one main path of at most :data:`MAX_BOUNCES` surface intera
 - transparent surfaces split it by the exact Fresnel reflectance: the path goes on along the
   stronger branch (usually the refracted one; the reflected one under total internal
   reflection or at grazing incidence) and the weaker branch is added one bounce deep;
-- thin films transmit straight on, with a faint Fresnel reflection as the weaker branch;
+- thin films (air on both sides) transmit straight on, with a faint Fresnel reflection as
+  the weaker branch;
 - translucent (milky) surfaces scatter part of the transmitted light back diffusely with
   little texture and pass the rest on attenuated.
 
@@ -74,6 +75,20 @@ def _interface(dx, dy, dz, nx, ny, nz, ior):
     ok, tx, ty, tz = refract(dx, dy, dz, fx, fy, fz, n1, n2)
     r_weight = fresnel_dielectric(cos_i, n1, n2) if ok else 1.0
     return fx, fy, fz, rx, ry, rz, r_weight, tx, ty, tz, 1.0 - r_weight, entering
+
+
+@njit(cache=True)
+def _film_interface(dx, dy, dz, nx, ny, nz, ior):
+    """Both branches at a thin film (air on both sides, no net bending), in the form of
+    :func:`_interface`; the side the ray comes from counts as the entering side."""
+    cos_i = dx * nx + dy * ny + dz * nz
+    if cos_i > 0.0:
+        nx, ny, nz = -nx, -ny, -nz
+    else:
+        cos_i = -cos_i
+    rx, ry, rz = reflect(dx, dy, dz, nx, ny, nz)
+    r_weight = fresnel_dielectric(cos_i, 1.0, ior)
+    return nx, ny, nz, rx, ry, rz, r_weight, dx, dy, dz, 1.0 - r_weight, True
 
 
 @njit(cache=True)
@@ -227,13 +242,14 @@ def _trace_pixel(out, pixel, ox, oy, oz, dx, dy, dz, pixel_angle, emitters, powe
             dx, dy, dz = reflect(dx, dy, dz, fx, fy, fz)
             throughput *= albedo[material]
         else:
-            (fx, fy, fz, rx, ry, rz, r_weight, tx, ty, tz, t_weight,
-             entering) = _interface(dx, dy, dz, nx, ny, nz, ior[material])
-            if not entering:
-                throughput *= math.exp(-absorption[material] * t)
             if c == THIN_FILM:
-                # a film has two close surfaces and no net bending
-                tx, ty, tz = dx, dy, dz
+                (fx, fy, fz, rx, ry, rz, r_weight, tx, ty, tz, t_weight,
+                 entering) = _film_interface(dx, dy, dz, nx, ny, nz, ior[material])
+            else:
+                (fx, fy, fz, rx, ry, rz, r_weight, tx, ty, tz, t_weight,
+                 entering) = _interface(dx, dy, dz, nx, ny, nz, ior[material])
+                if not entering:
+                    throughput *= math.exp(-absorption[material] * t)
             if entering:
                 _shade_highlight(out, pixel, throughput * r_weight,
                                  shininess_from_roughness(roughness[material]), ox, oy, oz,
@@ -330,8 +346,8 @@ def trace_main_paths(origin, directions, kind, to_local, params, prim_material, 
     end_kind : int32 (N,)
         Out: ``END_MISS``, ``END_DIFFUSE``, ``END_TRANSLUCENT`` or ``END_ABORTED``.
     n_refracted, n_mirrored : int32 (N,)
-        Out: transmissions through transparent surfaces (including thin film) and
-        reflections (mirror, metal, total internal reflection) along the path.
+        Out: refractions at transparent surfaces and reflections (mirror, metal, total
+        internal reflection or grazing Fresnel) along the path; thin films are passed.
     """
     for r in prange(directions.shape[0]):
         ox, oy, oz = origin[0], origin[1], origin[2]
@@ -357,15 +373,15 @@ def trace_main_paths(origin, directions, kind, to_local, params, prim_material, 
             if c == TRANSLUCENT:
                 end = END_TRANSLUCENT
                 break
+            if c == THIN_FILM:
+                continue   # a film neither bends the ray nor hides the pattern behind it
             if c == SPECULAR or c == METAL:
                 dx, dy, dz = reflect(dx, dy, dz, nx, ny, nz)
                 mirrored += 1
                 continue
             (fx, fy, fz, rx, ry, rz, r_weight, tx, ty, tz, t_weight,
              entering) = _interface(dx, dy, dz, nx, ny, nz, ior[prim_material[prim]])
-            if c == THIN_FILM:
-                refracted += 1
-            elif t_weight >= r_weight:
+            if t_weight >= r_weight:
                 dx, dy, dz = tx, ty, tz
                 refracted += 1
             else:

@@ -9,7 +9,8 @@ each left-camera ray's main branch (:func:`._render_kernel.trace_main_paths`):
 - a ray ending directly on a diffuse surface gives its point (with noise along the ray),
   when the right camera sees the same point (no occlusion);
 - on a translucent surface the pattern is blurred: points are noisier and half of them drop;
-- a ray that was refracted on its way (through glass, PMMA or film) reports the background
+- thin films are seen through as if absent (they do not bend the light or hide the pattern);
+- a ray that was refracted on its way (through glass or PMMA) reports the background
   it reached at the unfolded path length along the straight ray — a biased depth — and
   most such points are lost to the distorted pattern;
 - a ray reflected by a mirror or metal gives an occasional phantom point behind the mirror
@@ -24,6 +25,7 @@ import numpy as np
 from transpec3d.geometry.transform import apply_transform, invert_transform
 from transpec3d.sim._render_kernel import END_DIFFUSE, END_TRANSLUCENT, trace_main_paths
 from transpec3d.sim.render import raw_camera_directions, sensor2_camera_poses
+from transpec3d.sim.scene import MATERIAL_CODES
 from transpec3d.sim.trace import PackedScene, cast_rays
 
 NOISE_SIGMA_MM = 0.05
@@ -102,10 +104,12 @@ def active_stereo_cloud(packed: PackedScene, rig_truth, *, rng: np.random.Genera
 
 
 def _visible_from(packed: PackedScene, centre: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Whether each point (K, 3) is the first surface on the straight line from `centre`."""
+    """Whether each point (K, 3) is the first surface on the straight line from `centre`
+    (thin films do not count: the pattern is seen through them)."""
     if len(points) == 0:
         return np.zeros(0, dtype=bool)
     offsets = points - centre
     distance = np.linalg.norm(offsets, axis=1)
-    hits = cast_rays(packed, np.broadcast_to(centre, points.shape), offsets)
+    hits = cast_rays(packed, np.broadcast_to(centre, points.shape), offsets,
+                     opaque_skip_codes=(MATERIAL_CODES["thin_film"],))
     return np.abs(hits.t - distance) < OCCLUSION_TOLERANCE_MM
