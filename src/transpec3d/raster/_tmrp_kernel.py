@@ -214,6 +214,10 @@ def _rasterise_band(
                         present += 1
             if present < 3:
                 continue
+            if conflict_pass and not _cell_touches_marked_tile(
+                corner, present, x, y, width, band_top, band_bottom, conflict_tiles
+            ):
+                continue
             # Four corners: both diagonals, four overlapping triangles. Three: one triangle
             # of the present corners in TL, TR, BL, BR order (the compaction above).
             for triangle in range(4 if present == 4 else 1):
@@ -223,6 +227,9 @@ def _rasterise_band(
                 x0, y0, v0 = x[i0], y[i0], v[i0]
                 x1, y1, v1 = x[i1], y[i1], v[i1]
                 x2, y2, v2 = x[i2], y[i2], v[i2]
+                rx0, ry0 = raster_x[i0], raster_y[i0]
+                rx1, ry1 = raster_x[i1], raster_y[i1]
+                rx2, ry2 = raster_x[i2], raster_y[i2]
                 if max(v0, v1, v2) - min(v0, v1, v2) > max_value_jump:
                     continue
                 low_x, high_x = min(x0, x1, x2), max(x0, x1, x2)
@@ -252,13 +259,6 @@ def _rasterise_band(
                 last_y = min(last_y, band_bottom - 1) - band_top
                 if first_y > last_y or first_x > last_x:
                     continue
-                if conflict_pass:
-                    marked = False
-                    for tile_y in range(first_y >> TILE_SHIFT, (last_y >> TILE_SHIFT) + 1):
-                        for tile_x in range(first_x >> TILE_SHIFT, (last_x >> TILE_SHIFT) + 1):
-                            marked |= conflict_tiles[tile_y, tile_x] != 0
-                    if not marked:
-                        continue
                 for py_int in range(first_y, last_y + 1):
                     py = float(py_int + band_top)
                     entered = False
@@ -292,16 +292,11 @@ def _rasterise_band(
                         value = v0 * w0 + v1 * w1 + v2 * w2
                         # The candidate takes the raster index of its heaviest vertex;
                         # ties go to the later vertex.
-                        heaviest = i0
-                        weight = w0
+                        rx, ry, weight = rx0, ry0, w0
                         if w1 >= weight:
-                            heaviest = i1
-                            weight = w1
+                            rx, ry, weight = rx1, ry1, w1
                         if w2 >= weight:
-                            heaviest = i2
-                            weight = w2
-                        rx = raster_x[heaviest]
-                        ry = raster_y[heaviest]
+                            rx, ry, weight = rx2, ry2, w2
                         if conflict_pass and (
                             abs(rx - span[pixel, REF_RX]) > 1
                             or abs(ry - span[pixel, REF_RY]) > 1
@@ -334,6 +329,32 @@ def _rasterise_band(
                         span[pixel, HIGH_RX] = max(span[pixel, HIGH_RX], rx)
                         span[pixel, LOW_RY] = min(span[pixel, LOW_RY], ry)
                         span[pixel, HIGH_RY] = max(span[pixel, HIGH_RY], ry)
+
+
+@njit(cache=True)
+def _cell_touches_marked_tile(corner, present, x, y, width, band_top, band_bottom,
+                              conflict_tiles):
+    """Does the pixel box of the cell's present corners reach a marked tile of the band?
+
+    Called once per cell in the conflict pass only, so its reference counting is cheap
+    next to the four triangle setups it saves.
+    """
+    low_x = high_x = x[corner[0]]
+    low_y = high_y = y[corner[0]]
+    for k in range(1, present):
+        low_x = min(low_x, x[corner[k]])
+        high_x = max(high_x, x[corner[k]])
+        low_y = min(low_y, y[corner[k]])
+        high_y = max(high_y, y[corner[k]])
+    first_x, last_x = _clamped_span(low_x, high_x, width)
+    # Clamped to the band: a cell outside it may answer True, which only costs time.
+    first_y, last_y = _clamped_span(low_y - band_top, high_y - band_top,
+                                    band_bottom - band_top)
+    for tile_y in range(first_y >> TILE_SHIFT, (last_y >> TILE_SHIFT) + 1):
+        for tile_x in range(first_x >> TILE_SHIFT, (last_x >> TILE_SHIFT) + 1):
+            if conflict_tiles[tile_y, tile_x]:
+                return True
+    return False
 
 
 @njit(cache=True)
