@@ -6,9 +6,10 @@ Inputs (pinned names, all under the capture directory):
   ``hemisphere_diameter_mm``, ``hemisphere_centres_mm`` (4 × 3, they fix s0..s3),
   ``sphere_bar`` when bar scans exist); ``table`` (``specimen_angle_deg`` α_S, default the
   measured Δα; ``axis_scan_angles_deg`` optional, checked against the fitted angles;
-  ``prism_steps`` optional, gives steps per degree); ``stereo_calibration`` (passed to
+  ``prism_steps`` optional, gives steps per degree, else ``steps_per_degree`` is taken as
+  given); ``stereo_calibration`` (passed to
   :func:`transpec3d.stereo.checkerboard.calibrate_from_capture`); optional
-  ``calibration: {fit_threshold_mm: 0.15, apply_scale_factor: auto}``: the RANSAC inlier
+  ``calibration: {fit_threshold_mm: 0.25, apply_scale_factor: auto}``: the RANSAC inlier
   distance of every fit, and whether the sphere-bar scale factor is applied (``auto``:
   when it differs from 1 by more than three standard errors, see
   :func:`transpec3d.rig.scale.decide_scale`; ``always``; ``never``).
@@ -55,7 +56,7 @@ from transpec3d.rig.scale import (
 )
 from transpec3d.rig.wcs import WcsFit, fit_wcs
 
-DEFAULT_FIT_THRESHOLD_MM = 0.15
+DEFAULT_FIT_THRESHOLD_MM = 0.25
 _SPHERE_SCAN = re.compile(r"^sphere_(\d{2,})\.ply$")
 _BAR_SCAN = re.compile(r"^bar_(\d{2,})\.ply$")
 
@@ -131,9 +132,7 @@ def calibrate_capture(capture_dir: str | os.PathLike, *,
     say("rotary angle from the prism scans")
     faces = _prism_faces(calibration / "angle", threshold)
     delta_alpha = rotary_angle_deg(faces[0].normal, faces[1].normal, axis_fit.direction)
-    steps = table.get("prism_steps")
-    steps_per_degree = None if steps is None else require(
-        table, "prism_steps", float, capture_path, where="table") / delta_alpha
+    steps_per_degree = _steps_per_degree(table, delta_alpha, capture_path)
 
     bars = _fit_sphere_bars(calibration / "spherebar", specimens, capture_path, threshold, say)
     decision = decide_scale([bar.scale for bar in bars], _scale_policy(capture, capture_path)) \
@@ -250,6 +249,15 @@ def _axis_angle_check(axis_fit: AxisFit, balls, table: dict, path: Path):
     fitted = np.array([np.rad2deg(signed_angle_about(offsets[0], o, axis_fit.direction))
                        for o in offsets])
     return (fitted - (nominal - nominal[0]) + 180.0) % 360.0 - 180.0
+
+
+def _steps_per_degree(table: dict, delta_alpha: float, path: Path) -> float | None:
+    """Motor steps per degree: measured from ``prism_steps`` and Δα, else as given."""
+    if table.get("prism_steps") is not None:
+        return require(table, "prism_steps", float, path, where="table") / delta_alpha
+    if table.get("steps_per_degree") is not None:
+        return require(table, "steps_per_degree", float, path, where="table")
+    return None
 
 
 def _prism_faces(folder: Path, threshold: float):
