@@ -44,7 +44,7 @@ TEXTURE_CONTRAST = 0.7          # albedo varies by ±70 % with the texture
 METAL_DIFFUSE = 0.06            # diffuse albedo of metal (most light goes specular)
 TRANSLUCENT_SCATTER = 0.45      # of the light entering a milky surface, scattered back
 TRANSLUCENT_PASS = 0.35         # … and passed on
-TRANSLUCENT_TEXTURE = 0.1       # the scattering is nearly textureless
+LOW_TEXTURE_CONTRAST = 0.1      # milky scattering and metal show little texture
 HIGHLIGHT_CUTOFF = 1e-4         # skip the shadow ray of a negligible highlight
 
 # Path end kinds reported by trace_main_paths (for the active-stereo model).
@@ -207,6 +207,8 @@ def _side_branch(out, pixel, weight, ox, oy, oz, dx, dy, dz, length, pixel_angle
 def _trace_pixel(out, pixel, ox, oy, oz, dx, dy, dz, pixel_angle, emitters, power, ambient,
                  kind, to_local, params, prim_material, to_object, code, ior, albedo, seed,
                  scale, roughness, absorption):
+    """Follow one camera ray's main path (see the module notes), adding its radiance for
+    every lighting to ``out[:, pixel]``."""
     throughput = 1.0
     length = 0.0
     for _ in range(MAX_BOUNCES):
@@ -223,7 +225,7 @@ def _trace_pixel(out, pixel, ox, oy, oz, dx, dy, dz, pixel_angle, emitters, powe
         footprint = length * pixel_angle
         if c == DIFFUSE or c == METAL:
             fx, fy, fz = (nx, ny, nz) if dx * nx + dy * ny + dz * nz < 0.0 else (-nx, -ny, -nz)
-            contrast = TEXTURE_CONTRAST if c == DIFFUSE else TRANSLUCENT_TEXTURE
+            contrast = TEXTURE_CONTRAST if c == DIFFUSE else LOW_TEXTURE_CONTRAST
             reflectance = _textured_albedo(prim, material, ox, oy, oz, footprint, contrast,
                                            to_object, albedo, seed, scale)
             if c == METAL:
@@ -258,7 +260,7 @@ def _trace_pixel(out, pixel, ox, oy, oz, dx, dy, dz, pixel_angle, emitters, powe
             if c == TRANSLUCENT and entering:
                 scattered = throughput * t_weight * TRANSLUCENT_SCATTER
                 reflectance = _textured_albedo(prim, material, ox, oy, oz, footprint,
-                                               TRANSLUCENT_TEXTURE, to_object, albedo, seed,
+                                               LOW_TEXTURE_CONTRAST, to_object, albedo, seed,
                                                scale)
                 _shade_diffuse(out, pixel, scattered * reflectance, ox, oy, oz, fx, fy, fz,
                                emitters, power, ambient, kind, to_local, params,
