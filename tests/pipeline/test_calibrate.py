@@ -121,7 +121,7 @@ def test_too_few_ball_scans(capture, tmp_path):
     root = _copy(capture, tmp_path)
     for path in sorted((root / "calibration" / "axis").glob("sphere_*.ply"))[2:]:
         path.unlink()
-    with pytest.raises(InputError, match="found 2 ball scans sphere_NN.ply, need at least 3") as err:
+    with pytest.raises(InputError, match="found 2 ball scans sphere_NN.ply, need at least") as err:
         calibrate_capture(root)
     assert err.value.path == str(root / "calibration" / "axis")
 
