@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from transpec3d.errors import InputError
+from transpec3d.errors import InputError, TranspecError
 from transpec3d.io.bbf import read_bbf
 from transpec3d.io.npyio import read_npy
 from transpec3d.io.pfm import read_pfm
@@ -113,6 +113,10 @@ def test_raster_errors_name_the_file_and_write_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == [path]
 
 
-def test_unknown_output_suffix_is_refused(tmp_path):
+def test_unusable_outputs_are_refused(tmp_path):
     with pytest.raises(InputError, match="unknown output format"):
         project_file(CLOUD, tmp_path / "out.tiff", 150, 120)
+    with pytest.raises(InputError, match="missing.out.pfm: the output folder does not exist"):
+        project_file(CLOUD, tmp_path / "missing" / "out.pfm", 150, 120)
+    with pytest.raises(TranspecError, match="value scale"):
+        project_file(CLOUD, tmp_path / "out.png", 150, 120, value_map=ScaleOffset(scale=0.0))

@@ -144,6 +144,9 @@ def project_file(
     if output_path.suffix.lower() not in OUTPUT_SUFFIXES:
         raise InputError(output_path, f"unknown output format; use one of "
                                       f"{', '.join(OUTPUT_SUFFIXES)}")
+    for path in (output_path, counts_path):
+        if path is not None and not Path(path).resolve().parent.is_dir():
+            raise InputError(path, "the output folder does not exist")
     if output_path.suffix.lower() == ".png" and not value_map.scale > 0:
         raise TranspecError(
             "PNG output stores the values in fixed point with the value scale, which must be "
