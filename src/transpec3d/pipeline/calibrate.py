@@ -219,7 +219,7 @@ def _fit_wcs_file(path: Path, nominal, diameter, threshold, scale: float = 1.0) 
     try:
         return fit_wcs(points, nominal, diameter, fit_threshold=threshold)
     except TranspecError as error:
-        raise InputError(path, f"{error}; check the scan and specimens in capture.yaml") from None
+        raise InputError(path, str(error)) from None
 
 
 def _fit_axis(folder: Path, diameter: float, threshold: float):

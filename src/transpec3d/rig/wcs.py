@@ -71,10 +71,11 @@ def fit_wcs(points: np.ndarray, nominal_centres: np.ndarray, hemisphere_diameter
                                    fit_threshold=fit_threshold, seed=seed)
     found = segmentation.spheres
     if len(found) < 4:
-        radii = ", ".join(f"{s.radius:.2f}" for s in found) or "none"
+        radii = ", ".join(f"{s.radius:.2f} mm" for s in found) or "none"
         raise TranspecError(
             f"found {len(found)} of the 4 hemispheres of diameter {hemisphere_diameter} mm "
-            f"(radii found: {radii} mm); check the scan and specimens.hemisphere_diameter_mm")
+            f"(sphere radii found: {radii}); check the scan and "
+            f"specimens.hemisphere_diameter_mm in capture.yaml")
     candidates = found[:6]
     match = match_centres(np.array([s.centre for s in candidates]), nominal_centres)
     spheres = [candidates[i] for i in match.order]
