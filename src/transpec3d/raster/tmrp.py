@@ -31,7 +31,7 @@ _MIN_GRID_LIMIT = 1 << 22
 # The image is rasterised in bands of rows, in parallel (see _tmrp_kernel).
 _BANDS_PER_THREAD = 4
 _MIN_BAND_HEIGHT = 32
-# Raster indices are kept as int16 per pixel (memory: 12 bytes per output pixel).
+# Raster indices are kept as int16 in the pixel state of a band (12 bytes per pixel).
 _MAX_RASTER_SIDE = np.iinfo(np.int16).max
 
 
@@ -87,7 +87,13 @@ def tmrp(
     ------
     TranspecError
         Non-finite positions or values, duplicate or non-integer raster indices, a raster
-        smaller than 2×2, a bad shape or filter name.
+        smaller than 2×2 or larger than 32767 per side, a bad shape or filter name.
+
+    Notes
+    -----
+    The kernel runs on numba's threads (``NUMBA_NUM_THREADS``), one band of image rows at
+    a time each. Its first call ever compiles it (tens of seconds); the machine code is
+    cached beside the module afterwards.
     """
     height, width = check_shape(shape)
     positions, values = check_points(positions, values)
