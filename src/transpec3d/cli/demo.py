@@ -1,4 +1,4 @@
-"""``transpec3d demo`` (interim): project the built-in example cloud with TMRP."""
+"""``transpec3d demo``: simulate, calibrate, annotate, split and check against the truth."""
 
 from __future__ import annotations
 
@@ -9,22 +9,74 @@ from transpec3d.cli import cli
 
 @cli.command("demo")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="demo_out",
-              show_default=True, help="Folder for the example cloud and its projections.")
-def demo_command(out_dir):
-    """Generate the example raster cloud (696x534) and project it into 1680x1304.
+              show_default=True, help="Folder for the capture, rig file and data set.")
+@click.option("--scenes", type=int, default=4, show_default=True, help="Simulated scenes.")
+@click.option("--lightings", type=int, default=2, show_default=True, help="Lightings per scene.")
+@click.option("--scale", type=float, default=0.5, show_default=True,
+              help="Image size scale of the simulation (1.0 = the paper's sensors).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Simulation seed.")
+@click.option("--workers", type=int, default=1, show_default=True,
+              help="Annotation worker processes.")
+def demo_command(out_dir, scenes, lightings, scale, seed, workers):
+    """Show the TranSpec3D principle on the virtual rig, with known truth.
 
-    Writes the cloud as PLY, the TMRP disparity as PFM and 16-bit PNG, and a colour
-    preview (turbo, no value black); prints timings and the valid-pixel fraction.
+    A simulated thermal sensor scans transparent, specular and diffuse objects, the rig is
+    calibrated from its calibration scans, the scenes are annotated with the calibrated rig
+    and split, and the ground truth is compared with the simulator's analytic truth. OpenCV
+    SGBM on the same images shows what a stereo matcher makes of those objects.
     """
-    from transpec3d.pipeline.project import project_example
+    from rich.console import Console
 
-    result = project_example(out_dir)
-    projection = result.projection
-    click.echo(f"example cloud: {projection.points} points -> {result.ply} "
-               f"({result.generate_seconds * 1000:.0f} ms)")
-    timings = ", ".join(f"{stage} {seconds * 1000:.0f} ms"
-                        for stage, seconds in projection.timings.items())
-    click.echo(f"TMRP (max filter) into {projection.shape[1]}x{projection.shape[0]}: "
-               f"{100 * projection.valid_fraction:.1f} % valid pixels ({timings})")
-    for path in (result.pfm, result.png, result.preview):
-        click.echo(f"wrote {path}")
+    from transpec3d.pipeline.demo import run_demo
+
+    console = Console(stderr=True)
+    with console.status("demo") as status:
+        result = run_demo(out_dir, scenes=scenes, lightings=lightings, scale=scale, seed=seed,
+                          workers=workers, progress=lambda message: status.update(message))
+    _print_summary(result, scenes, lightings, scale)
+
+
+def _print_summary(result, scenes, lightings, scale) -> None:
+    from rich import box
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(width=100)
+    c = result.calibration
+    echo = click.echo
+    echo(f"transpec3d demo: {scenes} simulated scenes x {lightings} lightings, "
+         f"image scale {scale}")
+    echo(
+        "calibration vs the true rig: axis direction "
+        f"{c['axis_direction_deg']:.4f}°, axis offset {1000 * c['axis_offset_mm']:.1f} µm, "
+        f"Δα {c['delta_alpha_deg']:+.4f}°, wcs in sensor1 {1000 * c['wcs_gt_mm']:.1f} µm / "
+        f"{c['wcs_gt_deg']:.4f}°, wcs in sensor2 {1000 * c['wcs_s_mm']:.1f} µm / "
+        f"{c['wcs_s_deg']:.4f}°, focal {c['focal_px']:+.3f} px, baseline "
+        f"{c['baseline_mm']:+.4f} mm;\n  end to end over the measuring volume: "
+        f"|Δx| ≤ {c['x_px']:.3f} px, |Δy| ≤ {c['y_px']:.3f} px, |Δd| ≤ {c['disparity_px']:.3f} px")
+    t = result.truth
+    echo(
+        f"ground truth vs analytic truth (object pixels sensor1 saw, 2 px from silhouettes, "
+        f"{t.scored} px): median |error| {t.quantile(0.5):.4f} px, 95th percentile "
+        f"{t.quantile(0.95):.4f} px, density {100 * t.density:.2f} % "
+        f"({100 * t.object_with_gt / max(t.object_pixels, 1):.1f} % of all such object pixels); "
+        f"ground truth on metal/thin film: {t.leaks_invisible} px, on the background: "
+        f"{t.leaks_background} px")
+    table = Table(title=f"the principle: {result.stereo_method} vs the ground truth, per material "
+                        "(pixels 2 px from silhouettes)", box=box.SIMPLE_HEAD)
+    for column in ("material", "pixels", "GT density %", "GT median |err| px",
+                   "SGBM bad-2 %", "SGBM no value %"):
+        table.add_column(column, justify="left" if column == "material" else "right")
+    for name, row in result.materials.items():
+        table.add_row(name, str(row.pixels), f"{100 * row.gt_density:.1f}",
+                      "–" if row.gt_median_px != row.gt_median_px else f"{row.gt_median_px:.3f}",
+                      f"{100 * row.stereo_bad:.1f}", f"{100 * row.stereo_missing:.1f}")
+    console.print(table)
+    for warning in result.split.warnings:
+        echo(f"split: {warning}")
+    shares = result.split.achieved["all"]
+    echo("split: " + " / ".join(f"{name} {100 * share:.0f} %" for name, share in shares.items()))
+    echo("seconds per stage: " + ", ".join(f"{name} {seconds:.1f}"
+                                                    for name, seconds in result.seconds.items())
+                  + f" (total {sum(result.seconds.values()):.1f})")
+    echo(f"files: capture {result.capture}, rig {result.rig}, data set {result.dataset}")

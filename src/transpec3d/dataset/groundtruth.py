@@ -66,6 +66,12 @@ class AnnotateParams:
         Discontinuity limit of the fill's triangles (px of disparity).
     mono : bool
         Write camera3's depth ground truth when camera3 data is present.
+    repair_dropouts : bool
+        Fill single missing raster points of sensor1 whose four raster neighbours exist and
+        agree (see :func:`repair_single_dropouts`) before TMRP; TMRP itself leaves a hole of
+        two raster cells around each one.
+    dropout_max_spread_mm : float
+        Largest spread of the four neighbours (mm) for a repair.
     seed : int
         Seed of the RANSAC background-plane search.
     """
@@ -77,6 +83,8 @@ class AnnotateParams:
     fill_cell_px: float = 4.0
     fill_max_value_jump: float = 4.0
     mono: bool = True
+    repair_dropouts: bool = True
+    dropout_max_spread_mm: float = 1.0
     seed: int = 0
 
     def to_dict(self) -> dict:
@@ -215,6 +223,10 @@ def annotate_scene(inputs: SceneInputs, rig: Rig, params: AnnotateParams = Annot
     points_gt = inputs.points_gt[keep]
     raster_index = inputs.raster_index[keep]
     stats["points_objects"] = int(keep.sum())
+    if params.repair_dropouts:
+        points_gt, raster_index = repair_single_dropouts(points_gt, raster_index,
+                                                         params.dropout_max_spread_mm)
+        stats["points_repaired"] = int(len(points_gt) - keep.sum())
     points_s_rect = apply_transform(rig.T_gt_to_s_rect(inputs.table_angle_deg), points_gt)
     projection = project_to_rectified(points_s_rect, calib)
     valid = projection.valid
@@ -306,6 +318,51 @@ def object_points_mask(points_gt: np.ndarray, rig: Rig, background: BackgroundSp
     keep[keep] = foreground_mask(points_wcs[keep], plane, background.tolerance_mm,
                                  T_gt_to_wcs[:3, 3])
     return keep
+
+
+def repair_single_dropouts(points: np.ndarray, raster_index: np.ndarray,
+                           max_spread_mm: float = 1.0):
+    """Add a point for every isolated raster gap that its four neighbours agree on.
+
+    A raster position without a point whose left, right, upper and lower neighbours all
+    have points gets the mean of those four, when they lie within `max_spread_mm` of that
+    mean (so no gap across a depth edge is bridged). Larger gaps stay as they are.
+
+    Parameters
+    ----------
+    points : ndarray (N, 3)
+        Points (mm), any frame.
+    raster_index : ndarray (N, 2) int
+        Unique raster indices (rx, ry).
+    max_spread_mm : float
+
+    Returns
+    -------
+    points, raster_index : ndarray (N + M, 3), (N + M, 2)
+        The input followed by the M added points.
+    """
+    if len(points) < 4:
+        return points, raster_index
+    index = np.asarray(raster_index, dtype=np.int64)
+    low = index.min(axis=0)
+    width, height = (index.max(axis=0) - low + 1).tolist()
+    if width < 3 or height < 3:
+        return points, raster_index
+    grid = np.full((height + 2, width + 2, 3), np.nan)
+    grid[index[:, 1] - low[1] + 1, index[:, 0] - low[0] + 1] = points
+    centre = grid[1:-1, 1:-1]
+    neighbours = np.stack([grid[1:-1, :-2], grid[1:-1, 2:], grid[:-2, 1:-1], grid[2:, 1:-1]])
+    candidate = np.isnan(centre[..., 0]) & np.all(np.isfinite(neighbours[..., 0]), axis=0)
+    rows, cols = np.nonzero(candidate)
+    if rows.size == 0:
+        return points, raster_index
+    around = neighbours[:, rows, cols]  # (4, M, 3)
+    mean = around.mean(axis=0)
+    spread = np.linalg.norm(around - mean, axis=2).max(axis=0)
+    ok = spread <= max_spread_mm
+    added_index = np.column_stack([cols[ok] + low[0], rows[ok] + low[1]]).astype(index.dtype)
+    return (np.vstack([points, mean[ok]]),
+            np.vstack([np.asarray(raster_index), added_index.astype(np.asarray(raster_index).dtype)]))
 
 
 def fill_maps(cloud_s: np.ndarray, calib, params: AnnotateParams):

@@ -9,8 +9,8 @@ Used by ``transpec3d demo`` and by the acceptance benchmark. The figures:
   silhouettes (there should be none, unless background fill is on).
 
 "Sensor1 saw it" is decided independently of the annotation: each truth pixel is lifted to
-3D with the *true* rig, carried back into sensor1's raster and compared with sensor1's
-point at that raster position (and its 8 neighbours) in depth.
+3D with the *true* rig, carried back into sensor1's raster and compared in depth with
+sensor1's point at the nearest raster position.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def away_from_silhouettes(instances: np.ndarray, truth_valid: np.ndarray, band: 
 
 def seen_by_sensor1(truth_disparity: np.ndarray, rig_truth: Rig, table_angle_deg: float,
                     points_gt: np.ndarray, raster_index: np.ndarray, *,
-                    tolerance_mm: float = 1.0) -> np.ndarray:
+                    tolerance_mm: float = 2.0) -> np.ndarray:
     """Which rectified-left truth pixels show a surface point that sensor1 measured.
 
     Parameters
@@ -98,8 +98,8 @@ def seen_by_sensor1(truth_disparity: np.ndarray, rig_truth: Rig, table_angle_deg
     points_gt, raster_index : ndarray (N, 3), (N, 2)
         sensor1's cloud (gt frame, mm) with raster indices.
     tolerance_mm : float
-        Largest depth difference (gt z) to a sensor1 point at the same or a neighbouring
-        raster position.
+        Largest depth difference (gt z) to sensor1's point at the nearest raster position
+        (a dropout there, or a nearer surface, means sensor1 did not see it).
 
     Returns
     -------
@@ -119,19 +119,15 @@ def seen_by_sensor1(truth_disparity: np.ndarray, rig_truth: Rig, table_angle_deg
     with np.errstate(divide="ignore", invalid="ignore"):
         u = np.rint(K[0, 0] * points[:, 0] / points[:, 2] + K[0, 2]).astype(np.int64)
         v = np.rint(K[1, 1] * points[:, 1] / points[:, 2] + K[1, 2]).astype(np.int64)
-    depth_grid = np.full((raster_h + 2, raster_w + 2), np.nan)
+    depth_grid = np.full((raster_h, raster_w), np.nan)
     rx, ry = np.asarray(raster_index[:, 0], np.int64), np.asarray(raster_index[:, 1], np.int64)
     inside = (rx >= 0) & (rx < raster_w) & (ry >= 0) & (ry < raster_h)
-    depth_grid[ry[inside] + 1, rx[inside] + 1] = points_gt[inside, 2]
+    depth_grid[ry[inside], rx[inside]] = points_gt[inside, 2]
     ok = (u >= 0) & (u < raster_w) & (v >= 0) & (v < raster_h) & (points[:, 2] > 0)
-    best = np.full(len(u), np.inf)
-    for dv in (-1, 0, 1):
-        for du in (-1, 0, 1):
-            ref = depth_grid[np.where(ok, v + 1 + dv, 0), np.where(ok, u + 1 + du, 0)]
-            diff = np.abs(ref - points[:, 2])
-            best = np.fmin(best, np.where(np.isfinite(diff), diff, np.inf))
+    reference = depth_grid[np.where(ok, v, 0), np.where(ok, u, 0)]
+    ok &= np.abs(reference - points[:, 2]) <= tolerance_mm
     seen = np.zeros((height, width), dtype=bool)
-    seen[rows, cols] = ok & (best <= tolerance_mm)
+    seen[rows, cols] = ok
     return seen
 
 
@@ -156,8 +152,10 @@ def compare_scene(gt: np.ndarray, truth: np.ndarray, instances: np.ndarray,
     has_gt = np.isfinite(gt)
     interior = away_from_silhouettes(instances, truth_valid, band)
     visible = (instances > 0) & ~np.isin(materials, THERMALLY_INVISIBLE) & truth_valid
-    # the edge of what sensor1 saw is a silhouette in its view: keep the band there too
-    seen_inside = away_from_silhouettes(seen.astype(np.uint16), np.ones_like(seen), band) & seen
+    # The edge of what sensor1 saw is a silhouette in its view: keep the band there too, but
+    # not around single dropouts (closed first), whose neighbours TMRP should still cover.
+    closed = cv2.morphologyEx(seen.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
+    seen_inside = away_from_silhouettes(closed.astype(np.uint16), np.ones_like(seen), band) & seen
     scored = interior & visible & seen_inside
     errors = np.abs(gt[scored & has_gt].astype(np.float64) - truth[scored & has_gt])
     objects = visible & seen

@@ -22,6 +22,7 @@ import numpy as np
 
 from transpec3d.dataset.layout import image_name, read_calib_txt, read_manifest, scene_dir
 from transpec3d.dataset.truth_compare import (
+    THERMALLY_INVISIBLE,
     TruthComparison,
     away_from_silhouettes,
     compare_scene,
@@ -47,7 +48,8 @@ class MaterialRow:
     Attributes
     ----------
     pixels : int
-        Truth pixels of the material, pooled over scenes.
+        Truth pixels of the material, pooled over scenes (those sensor1 saw, except for
+        metal and thin film, which it never sees).
     gt_density : float
         Share of them with ground truth.
     gt_median_px : float
@@ -83,7 +85,7 @@ class DemoResult:
 
 
 def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: float = 0.5,
-             seed: int = 0, workers: int | None = None, progress=None) -> DemoResult:
+             seed: int = 0, workers: int = 1, progress=None) -> DemoResult:
     """Simulate, calibrate, annotate, split and check against the truth.
 
     Parameters
@@ -97,8 +99,9 @@ def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: 
         Image size scale of the simulation (1.0 = the paper's sensors).
     seed : int
         Simulation seed.
-    workers : int, optional
-        Annotation worker processes.
+    workers : int
+        Annotation worker processes. One by default: the demo's scenes are small, and every
+        worker process first loads the compiled kernels (about a second each).
     progress : callable, optional
         Called with a short message before each stage.
 
@@ -149,13 +152,8 @@ def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: 
     result.scenes = [entry.id for entry in manifest.scenes]
     angle = manifest.scenes[0].table_angle_deg
     result.calibration = rig_errors(calibration.rig, rig_truth, _volume_points(result.capture), angle)
-    comparisons, per_scene = [], []
-    for entry in manifest.scenes:
-        comparison, truth_maps = _compare_with_truth(result, entry, rig_truth,
-                                                     calibration.rig.sensor2)
-        comparisons.append(comparison)
-        per_scene.append((entry, truth_maps))
-    result.truth = TruthComparison.pool(comparisons)
+    result.truth, per_scene = compare_with_truth(result.capture, result.dataset,
+                                                 calibration.rig.sensor2)
     result.seconds["compare"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
@@ -184,29 +182,55 @@ def _volume_points(capture: Path) -> np.ndarray:
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
-def _compare_with_truth(result: DemoResult, entry, rig_truth, calib):
-    """Scene figures, with the truth resampled into the data set's (calibrated) geometry."""
-    truth_dir = result.capture / "truth" / "scenes" / entry.id
-    truth = read_pfm(truth_dir / "disp0.pfm")
-    cloud = read_ply(result.capture / "scenes" / entry.id / "sensor1.ply",
-                     properties=["x", "y", "z", "raster_x", "raster_y"])
-    points = np.column_stack([cloud["x"], cloud["y"], cloud["z"]])
-    raster = np.column_stack([cloud["raster_x"], cloud["raster_y"]])
-    seen = seen_by_sensor1(truth, rig_truth, entry.table_angle_deg, points, raster)
-    labels = {"instances": read_image(truth_dir / "instances.png"),
-              "materials": read_image(truth_dir / "materials.png"), "seen": seen.astype(np.uint8)}
-    truth, labels, _ = truth_in_rectification(truth, labels, rig_truth, calib)
-    gt = read_pfm(scene_dir(result.dataset, entry.id) / "disp0GT.pfm")
-    comparison = compare_scene(gt, truth, labels["instances"], labels["materials"],
-                               labels["seen"] > 0)
-    return comparison, (truth, labels["instances"], labels["materials"], gt)
+def compare_with_truth(capture, dataset, calib):
+    """Compare every scene of a data set made from a simulated capture with its truth.
+
+    Parameters
+    ----------
+    capture : path
+        The simulated capture (with ``truth/``).
+    dataset : path
+        The data set annotated from it.
+    calib : StereoCalibration
+        The rectification the data set was made with (the rig file's ``sensor2``).
+
+    Returns
+    -------
+    pooled : TruthComparison
+        Over all scenes.
+    per_scene : list of (SceneEntry, (truth, instances, materials, seen, gt))
+        The maps, in the data set's rectified left view.
+    """
+    from transpec3d.rig.rigfile import load_rig
+
+    capture, dataset = Path(capture), Path(dataset)
+    rig_truth = load_rig(capture / "truth" / "rig.yaml")
+    comparisons, per_scene = [], []
+    for entry in read_manifest(dataset).scenes:
+        truth_dir = capture / "truth" / "scenes" / entry.id
+        truth = read_pfm(truth_dir / "disp0.pfm")
+        cloud = read_ply(capture / "scenes" / entry.id / "sensor1.ply",
+                         properties=["x", "y", "z", "raster_x", "raster_y"])
+        points = np.column_stack([cloud["x"], cloud["y"], cloud["z"]])
+        raster = np.column_stack([cloud["raster_x"], cloud["raster_y"]])
+        seen = seen_by_sensor1(truth, rig_truth, entry.table_angle_deg, points, raster)
+        labels = {"instances": read_image(truth_dir / "instances.png"),
+                  "materials": read_image(truth_dir / "materials.png"),
+                  "seen": seen.astype(np.uint8)}
+        truth, labels, _ = truth_in_rectification(truth, labels, rig_truth, calib)
+        gt = read_pfm(scene_dir(dataset, entry.id) / "disp0GT.pfm")
+        comparisons.append(compare_scene(gt, truth, labels["instances"], labels["materials"],
+                                         labels["seen"] > 0))
+        per_scene.append((entry, (truth, labels["instances"], labels["materials"],
+                                  labels["seen"] > 0, gt)))
+    return TruthComparison.pool(comparisons), per_scene
 
 
 def _material_rows(result: DemoResult, per_scene) -> dict:
     from transpec3d.stereo.matching import compute_disparity, search_range
 
     pooled: dict[int, dict[str, list]] = {}
-    for entry, (truth, instances, materials, gt) in per_scene:
+    for entry, (truth, instances, materials, seen, gt) in per_scene:
         folder = scene_dir(result.dataset, entry.id)
         lighting = entry.lightings[0]
         left = read_image(folder / image_name(0, lighting))
@@ -215,7 +239,10 @@ def _material_rows(result: DemoResult, per_scene) -> dict:
         stereo = compute_disparity(left, right, "sgbm", low, count)
         interior = away_from_silhouettes(instances, np.isfinite(truth))
         for code in MATERIAL_NAMES:
+            # metal and thin film are gaps in sensor1 by nature: score them everywhere
             mask = interior & (materials == code) & (instances > 0)
+            if code not in THERMALLY_INVISIBLE:
+                mask &= seen
             if not mask.any():
                 continue
             row = pooled.setdefault(code, {"gt": [], "has_gt": [], "stereo": []})
