@@ -6,7 +6,7 @@ import yaml
 
 from transpec3d.errors import InputError
 from transpec3d.io.yamlio import save_yaml
-from transpec3d.sim.capture import read_scene_file, scene_description
+from transpec3d.sim.capture import read_scene_file, render_single_kind_scene, scene_description
 from transpec3d.sim.config import build_true_rig, default_sim_config
 from transpec3d.sim.generator import generate_scenes
 
@@ -54,3 +54,12 @@ def test_bad_scene_yaml_names_the_key(tmp_path, content, message):
     with pytest.raises(InputError, match=message) as error:
         read_scene_file(path, CONFIG, scene_id="scene_000", lightings=[0])
     assert str(path) in str(error.value)
+
+
+def test_single_kind_scene_rendering_in_memory():
+    rendering = render_single_kind_scene("transparent", CONFIG, RIG, seed=1, n_objects=2)
+    assert {o.material.kind for o in rendering.scene.objects} == {"transparent"}
+    (left, right), = rendering.pairs
+    assert left.shape == (RIG.sensor2.raw_size[1], RIG.sensor2.raw_size[0])
+    assert left.dtype == np.uint8 and right.shape == left.shape
+    assert set(np.unique(rendering.truth.materials)) <= {0, 2}

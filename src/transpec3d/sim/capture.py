@@ -9,7 +9,7 @@ depends on the clock: the same seed gives byte-identical files.
 from __future__ import annotations
 
 import os
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -23,14 +23,15 @@ from transpec3d.sim.active_stereo import active_stereo_cloud
 from transpec3d.sim.catalog import catalog_item
 from transpec3d.sim.checkerboard import default_board_poses, render_checkerboard_views
 from transpec3d.sim.config import background_plane_wcs, volume_centre_wcs
-from transpec3d.sim.generator import SUB_CATEGORIES, TOP_CATEGORIES, make_background
+from transpec3d.sim.generator import (
+    SUB_CATEGORIES, TOP_CATEGORIES, make_background, single_kind_scene)
 from transpec3d.sim.lighting import emitter_positions
 from transpec3d.sim.render import render_camera3, render_stereo_raw
 from transpec3d.sim.scene import Scene
 from transpec3d.sim.specimens import SpecimenScans
 from transpec3d.sim.thermal import scan_scene
-from transpec3d.sim.trace import pack_scene
-from transpec3d.sim.truth import scene_truth, write_truth
+from transpec3d.sim.trace import PackedScene, pack_scene
+from transpec3d.sim.truth import SceneTruth, scene_truth, write_truth
 
 CAPTURE_FORMAT_VERSION = 1
 BACKGROUND_TOLERANCE_MM = 1.0
@@ -68,6 +69,7 @@ def capture_description(config: dict, rig, scans: SpecimenScans) -> dict:
             "rect_size": list(rig.sensor2.rect_size),
             "flags": int(rig.sensor2.flags),
             "alpha": float(rig.sensor2.alpha),
+            "calibrate_flags": cal["board_calibrate_flags"],
         },
     }
 
@@ -83,7 +85,7 @@ def write_checkerboards(root: Path, config: dict, rig, rng: np.random.Generator)
     cal = config["calibration"]
     folder = _folder(root / "calibration" / "stereo")
     poses = default_board_poses(cal["board_views"], config["sensor2"]["distance_mm"], rng,
-                                calib=rig.sensor2)
+                                calib=rig.sensor2, max_shift_mm=cal["board_max_shift_mm"])
     views = render_checkerboard_views(rig.sensor2, poses, tuple(cal["board_inner_corners"]),
                                       cal["board_square_mm"],
                                       supersample=cal["board_supersample"],
@@ -154,6 +156,39 @@ def write_scene(root: Path, scene: Scene, index: int, config: dict, rig, seed: i
                 scene_truth(packed, rig, camera3=camera3))
     return {"sensor1_points": len(scan.points), "sensor2_points": len(cloud),
             "lightings": len(pairs)}
+
+
+@dataclass(frozen=True, eq=False)
+class SceneRendering:
+    """One scene simulated in memory (no files): sensor2's raw pairs and the truth.
+
+    Attributes
+    ----------
+    scene : Scene
+    packed : PackedScene
+        The scene at its table angle.
+    pairs : list of (left, right)
+        Raw 8-bit sensor2 images per lighting.
+    truth : SceneTruth
+    """
+
+    scene: Scene
+    packed: PackedScene
+    pairs: list
+    truth: SceneTruth
+
+
+def render_single_kind_scene(kind: str, config: dict, rig, seed: int = 0, *,
+                             n_objects: int = 3, lightings: int = 1) -> SceneRendering:
+    """A diffuse-only or transparent-only scene, rendered and with its truth, for checks of
+    a stereo matcher on each kind of surface alone."""
+    scene = single_kind_scene(kind, np.random.default_rng([seed, 0]), config, rig,
+                              n_objects=n_objects, lightings=range(lightings))
+    packed = pack_scene(scene, scene.table_angle_deg, rig)
+    rng = np.random.default_rng([seed, 1])
+    pairs = render_stereo_raw(packed, rig, emitter_positions(lightings, rig, rng), rng=rng)
+    return SceneRendering(scene=scene, packed=packed, pairs=pairs,
+                          truth=scene_truth(packed, rig))
 
 
 def scene_description(scene: Scene) -> dict:
