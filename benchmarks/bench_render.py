@@ -1,7 +1,8 @@
 """Speed of sensor2's renderer on a full-resolution (1616 × 1240) mixed scene.
 
-Prints, as medians over the runs (after the first call, which loads the compiled kernels
-from numba's cache and is reported on its own):
+Prints wall-clock and CPU seconds (all threads; on a busy machine the CPU time shows what
+the wall time would be on idle cores), as medians over the runs, after the first call, which
+loads the compiled kernels from numba's cache and is reported on its own:
 
 - one stereo pair for one lighting (target <= 5 s, first call included);
 - one stereo pair for seven lightings, and the cost of each lighting beyond the first
@@ -29,10 +30,20 @@ from transpec3d.sim.trace import pack_scene
 TARGET_PAIR_S = 5.0
 
 
-def timed(function) -> float:
-    start = time.perf_counter()
+def timed(function) -> tuple[float, float]:
+    """Wall-clock and CPU seconds (all threads) of one call."""
+    start, start_cpu = time.perf_counter(), time.process_time()
     function()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - start_cpu
+
+
+def median_of(function, runs: int) -> tuple[float, float]:
+    wall, cpu = zip(*(timed(function) for _ in range(runs)), strict=True)
+    return statistics.median(wall), statistics.median(cpu)
+
+
+def line(label: str, seconds: tuple[float, float], note: str = "") -> str:
+    return f"{label:<52}{seconds[0]:6.2f} s wall {seconds[1]:6.2f} s CPU {note}"
 
 
 def main(argv=None) -> int:
@@ -52,23 +63,22 @@ def main(argv=None) -> int:
         return lambda: render_stereo_raw(packed, rig, emitters[:lightings], rng=rng)
 
     first = timed(pair(1))
-    one = statistics.median(timed(pair(1)) for _ in range(args.runs))
-    seven = statistics.median(timed(pair(7)) for _ in range(args.runs))
-    cloud = statistics.median(timed(lambda: active_stereo_cloud(packed, rig, rng=rng))
-                              for _ in range(args.runs))
-    camera3 = statistics.median(timed(lambda: render_camera3(packed, rig, rng))
-                                for _ in range(args.runs))
+    one = median_of(pair(1), args.runs)
+    seven = median_of(pair(7), args.runs)
+    cloud = median_of(lambda: active_stereo_cloud(packed, rig, rng=rng), args.runs)
+    camera3 = median_of(lambda: render_camera3(packed, rig, rng), args.runs)
     width, height = rig.sensor2.raw_size
+    extra = ((seven[0] - one[0]) / 6, (seven[1] - one[1]) / 6)
     print(f"scene: {len(scene.objects)} objects, {len(packed.kind)} primitives, "
-          f"{width}x{height} raw, {args.runs} runs")
-    print(f"first pair, 1 lighting (kernels loaded from cache): {first:6.2f} s "
-          f"(target <= {TARGET_PAIR_S:.0f} s)")
-    print(f"pair, 1 lighting:                                   {one:6.2f} s")
-    print(f"pair, 7 lightings:                                  {seven:6.2f} s "
-          f"({(seven - one) / 6:.2f} s per extra lighting)")
-    print(f"active-stereo cloud, step 2:                        {cloud:6.2f} s")
-    print(f"camera3 image:                                      {camera3:6.2f} s")
-    return 0 if first <= TARGET_PAIR_S or args.scale != 1.0 else 1
+          f"{width}x{height} raw, {args.runs} runs (medians)")
+    print(line("first pair, 1 lighting (kernels from numba's cache)", first,
+               f"(target <= {TARGET_PAIR_S:.0f} s wall)"))
+    print(line("pair, 1 lighting", one))
+    print(line("pair, 7 lightings", seven))
+    print(line("  each lighting beyond the first", extra))
+    print(line("active-stereo cloud, step 2", cloud))
+    print(line("camera3 image", camera3))
+    return 0 if first[0] <= TARGET_PAIR_S or args.scale != 1.0 else 1
 
 
 if __name__ == "__main__":

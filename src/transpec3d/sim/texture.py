@@ -5,8 +5,8 @@ evaluated at the 3D surface point in the object's own frame, so the pattern stic
 object when the table turns it and looks the same to both cameras of a stereo pair.
 
 The texture is a sum of equally strong octaves of noise with lattice cells of
-``4·scale_mm``, ``2·scale_mm``, ``scale_mm``, ``scale_mm/2`` … mm (the coarse octaves keep
-some texture when a camera is scaled down). An octave contributes fully while its cell spans
+``2·scale_mm``, ``scale_mm``, ``scale_mm/2`` … mm (the coarse octave keeps some texture
+when a camera is scaled down). An octave contributes fully while its cell spans
 at least
 :data:`FULL_OCTAVE_PX` pixels at the hit's pixel footprint and fades out linearly to zero at
 :data:`MIN_OCTAVE_PX` pixels; finer octaves are left out. That keeps the finest detail just
@@ -21,8 +21,8 @@ import math
 import numpy as np
 from numba import njit
 
-MAX_OCTAVES = 6
-COARSE_OCTAVES = 2               # octaves coarser than scale_mm
+MAX_OCTAVES = 5
+COARSE_OCTAVES = 1               # octaves coarser than scale_mm
 FULL_OCTAVE_PX = 4.0
 MIN_OCTAVE_PX = 2.0
 CONTRAST_GAIN = 2.2
@@ -114,7 +114,7 @@ def solid_texture(x, y, z, seed, scale_mm, footprint_mm):
     seed : int
         Texture seed of the material (non-negative).
     scale_mm : float
-        Characteristic feature size (mm): the lattice cell of the third-coarsest octave.
+        Characteristic feature size (mm): the lattice cell of the second-coarsest octave.
     footprint_mm : float
         Size of one pixel at the surface point (mm): distance along the ray times the
         camera's angular pixel size.
