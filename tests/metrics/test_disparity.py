@@ -124,3 +124,26 @@ def test_pooled_single_image_matches_exact(gt, pred, missing):
             assert (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b)
     if not math.isnan(bads[0]):
         assert all(x >= y for x, y in zip(bads, bads[1:]))
+
+
+@settings(max_examples=30, deadline=None)
+@given(gt=arrays(np.float64, (3, 6), elements=values), pred=arrays(np.float64, (3, 6), elements=values),
+       labels=arrays(np.uint8, (3, 6), elements=st.integers(0, 4)))
+def test_labelled_regions_match_masked_scores(gt, pred, labels):
+    errors, predicted = md.pixel_errors(gt, pred, "bad")
+    regions = {"all": None, "two_three": [2, 3], "absent": [9]}
+    scored = md.labelled_scores(errors, gt, predicted, labels, regions)
+    for name, members in regions.items():
+        mask = None if members is None else np.isin(labels, members)
+        stats, metrics = md.region_scores(errors, gt, predicted, mask)
+        assert scored[name][0].n_gt == stats.n_gt
+        np.testing.assert_array_equal(scored[name][0].histogram, stats.histogram)
+        for key, value in metrics.items():
+            other = scored[name][1][key]
+            assert (math.isnan(value) and math.isnan(other)) or other == pytest.approx(value, rel=1e-12)
+        # exact quantiles against a plain sort (inverted CDF)
+        region = np.isfinite(gt) if mask is None else np.isfinite(gt) & mask
+        e = np.sort(errors[region][~np.isnan(errors[region])])
+        for q in md.QUANTILES:
+            expected = e[max(1, math.ceil(q / 100 * e.size)) - 1] if e.size else math.nan
+            assert (math.isnan(expected) and math.isnan(metrics[f"a{q}"])) or metrics[f"a{q}"] == expected

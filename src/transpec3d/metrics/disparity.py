@@ -195,38 +195,6 @@ class ErrorStats:
         return cls(0, 0, 0, 0, 0.0, 0.0, np.zeros(len(BAD_THRESHOLDS), np.int64), 0,
                    np.zeros(_N_BINS + 1, np.int64))
 
-    @classmethod
-    def from_errors(cls, errors: np.ndarray, gt: np.ndarray, predicted: np.ndarray,
-                    mask: np.ndarray | None = None) -> ErrorStats:
-        """Statistics of one image (or of the pixels of `mask` in it).
-
-        Parameters
-        ----------
-        errors, predicted : ndarray, shape (H, W) or (N,)
-            From :func:`pixel_errors` (any shape, as long as all arrays agree).
-        gt : ndarray, same shape
-            Ground truth, pixels (needed by D1's relative test).
-        mask : ndarray of bool, same shape, optional
-            Region to score; all pixels when omitted.
-        """
-        return cls._from_scored(*_select(errors, gt, predicted, mask))
-
-    @classmethod
-    def _from_scored(cls, e: np.ndarray, d_gt: np.ndarray, n_gt: int, n_predicted: int) -> ErrorStats:
-        # Right-closed bins ((k-1)/64, k/64], bin 0 holding 0 too: every threshold is a bin
-        # edge (a multiple of 1/64), so bad-t counts come exactly from the histogram.
-        # Scaling by a power of two is exact; +inf and e > HISTOGRAM_MAX land in the last bin.
-        bins = np.clip(np.ceil(e * (1 / HISTOGRAM_BIN)) - 1, 0, _N_BINS).astype(np.intp)
-        histogram = np.bincount(bins, minlength=_N_BINS + 1)
-        at_most = np.cumsum(histogram)
-        n_bad = np.array([e.size - at_most[_threshold_bin(t)] for t in BAD_THRESHOLDS], np.int64)
-        large = e > D1_ABSOLUTE_PX
-        n_d1 = int(np.count_nonzero(e[large] > D1_RELATIVE * np.abs(d_gt[large])))
-        e_finite = e if histogram[_N_BINS] == 0 else e[np.isfinite(e)]
-        return cls(n_gt=n_gt, n_predicted=n_predicted, n_scored=int(e.size), n_finite=int(e_finite.size),
-                   sum_abs=float(e_finite.sum()), sum_sq=float(np.dot(e_finite, e_finite)),
-                   n_bad=n_bad, n_d1=n_d1, histogram=histogram)
-
     def __add__(self, other: ErrorStats) -> ErrorStats:
         return ErrorStats(
             self.n_gt + other.n_gt,
@@ -264,42 +232,112 @@ class ErrorStats:
         return out
 
 
-def exact_quantiles(errors: np.ndarray) -> dict[str, float]:
-    """Quantiles A50..A99 of a 1-D array of errors (inverted CDF; may be inf)."""
-    if errors.size == 0:
-        return {f"a{q}": math.nan for q in QUANTILES}
-    ranks = [max(1, math.ceil(q / 100 * errors.size)) - 1 for q in QUANTILES]
-    ordered = np.partition(errors, ranks)
-    return {f"a{q}": float(ordered[rank]) for q, rank in zip(QUANTILES, ranks)}
+def labelled_scores(errors: np.ndarray, gt: np.ndarray, predicted: np.ndarray, labels: np.ndarray | None = None,
+                    regions: dict | None = None) -> dict[str, tuple[ErrorStats, dict[str, float]]]:
+    """Statistics and exact metrics of several regions of one image, in one pass over it.
+
+    Parameters
+    ----------
+    errors, predicted : ndarray
+        From :func:`pixel_errors` (any shape, as long as all arrays agree).
+    gt : ndarray
+        Ground truth, pixels (selects the valid pixels; D1's relative test).
+    labels : ndarray of int, optional
+        Label per pixel, >= 0 (material codes, say); all 0 when omitted.
+    regions : dict, optional
+        Region name -> collection of labels, or None for every pixel. Default
+        ``{"all": None}``.
+
+    Returns
+    -------
+    dict
+        Region name -> (:class:`ErrorStats` for pooling, metrics with exact quantiles);
+        a region without ground truth has empty statistics and NaN metrics.
+    """
+    regions = {"all": None} if regions is None else regions
+    valid = np.isfinite(gt)
+    e_all = errors[valid]
+    scored = ~np.isnan(e_all)
+    e = e_all[scored]
+    d_gt = gt[valid][scored]
+    label_valid = np.zeros(e_all.shape, np.intp) if labels is None else labels[valid].astype(np.intp)
+    label = label_valid[scored]
+    n_labels = int(label_valid.max(initial=0)) + 1
+    bins = _histogram_bins(e)
+    per_label = _label_stats(e, bins, d_gt, label, n_labels, label_valid, predicted[valid])
+    out = {}
+    for name, members in regions.items():
+        chosen = range(n_labels) if members is None else [m for m in members if 0 <= m < n_labels]
+        stats = sum((per_label[m] for m in chosen), ErrorStats.empty())
+        in_region = None
+        if members is not None:
+            member = np.zeros(n_labels, bool)
+            member[list(chosen)] = True
+            in_region = member[label]
+        metrics = stats.metrics()
+        metrics.update(_exact_quantiles(stats, e, bins, in_region))
+        out[name] = (stats, metrics)
+    return out
 
 
 def region_scores(errors: np.ndarray, gt: np.ndarray, predicted: np.ndarray,
                   mask: np.ndarray | None = None) -> tuple[ErrorStats, dict[str, float]]:
-    """Statistics for pooling and the exact metrics of one image region.
+    """Statistics for pooling and the exact metrics of one image, or of the pixels of `mask`.
 
-    Arguments as :meth:`ErrorStats.from_errors`.
-
-    Returns
-    -------
-    stats : ErrorStats
-    metrics : dict
-        :meth:`ErrorStats.metrics` with exact quantiles.
+    Arguments as :func:`labelled_scores`; `mask` (bool, same shape) restricts the region.
     """
-    e, d_gt, n_gt, n_predicted = _select(errors, gt, predicted, mask)
-    stats = ErrorStats._from_scored(e, d_gt, n_gt, n_predicted)
-    metrics = stats.metrics()
-    metrics.update(exact_quantiles(e))
-    return stats, metrics
+    if mask is None:
+        return labelled_scores(errors, gt, predicted)["all"]
+    return labelled_scores(errors, gt, predicted, mask, {"mask": [1]})["mask"]
 
 
-def _select(errors, gt, predicted, mask):
-    """Scored errors and their ground truth in a region, with the region's counts."""
-    region = np.isfinite(gt)
-    if mask is not None:
-        region &= mask
-    e = errors[region]
-    scored = ~np.isnan(e)
-    return e[scored], gt[region][scored], int(np.count_nonzero(region)), int(np.count_nonzero(predicted[region]))
+def _histogram_bins(e: np.ndarray) -> np.ndarray:
+    # Right-closed bins ((k-1)/64, k/64], bin 0 holding 0 too: every threshold is a bin
+    # edge (a multiple of 1/64), so bad-t counts come exactly from the histogram.
+    # Scaling by a power of two is exact; +inf and e > HISTOGRAM_MAX land in the last bin.
+    return np.clip(np.ceil(e * (1 / HISTOGRAM_BIN)) - 1, 0, _N_BINS).astype(np.intp)
+
+
+def _label_stats(e, bins, d_gt, label, n_labels, label_valid, predicted_valid) -> list[ErrorStats]:
+    """ErrorStats per label from bincounts (every pixel visited a fixed number of times)."""
+    n_bins = _N_BINS + 1
+    histograms = np.bincount(label * n_bins + bins, minlength=n_labels * n_bins).reshape(n_labels, n_bins)
+    at_most = np.cumsum(histograms, axis=1)
+    n_scored = histograms.sum(axis=1)
+    n_bad = np.stack([n_scored - at_most[:, _threshold_bin(t)] for t in BAD_THRESHOLDS], axis=1)
+    finite = np.isfinite(e)
+    e_finite, label_finite = e[finite], label[finite]
+    sum_abs = np.bincount(label_finite, weights=e_finite, minlength=n_labels)
+    sum_sq = np.bincount(label_finite, weights=e_finite * e_finite, minlength=n_labels)
+    n_finite = np.bincount(label_finite, minlength=n_labels)
+    large = e > D1_ABSOLUTE_PX
+    d1 = large.copy()
+    d1[large] = e[large] > D1_RELATIVE * np.abs(d_gt[large])
+    n_d1 = np.bincount(label[d1], minlength=n_labels)
+    n_gt = np.bincount(label_valid, minlength=n_labels)
+    n_predicted = np.bincount(label_valid[predicted_valid], minlength=n_labels)
+    return [ErrorStats(int(n_gt[m]), int(n_predicted[m]), int(n_scored[m]), int(n_finite[m]), float(sum_abs[m]),
+                       float(sum_sq[m]), n_bad[m].astype(np.int64), int(n_d1[m]), histograms[m])
+            for m in range(n_labels)]
+
+
+def _exact_quantiles(stats: ErrorStats, e: np.ndarray, bins: np.ndarray, in_region: np.ndarray | None) -> dict:
+    """Exact A50..A99 (inverted CDF): the histogram finds the bin, a partition the value."""
+    out = {}
+    cumulative = np.cumsum(stats.histogram)
+    for q in QUANTILES:
+        if stats.n_scored == 0:
+            out[f"a{q}"] = math.nan
+            continue
+        rank = max(1, math.ceil(q / 100 * stats.n_scored))
+        b = int(np.searchsorted(cumulative, rank))
+        below = int(cumulative[b - 1]) if b else 0
+        in_bin = bins == b
+        if in_region is not None:
+            in_bin &= in_region
+        candidates = e[in_bin]
+        out[f"a{q}"] = float(np.partition(candidates, rank - below - 1)[rank - below - 1])
+    return out
 
 
 def score_disparity(gt: np.ndarray, pred: np.ndarray, missing: str = "bad",

@@ -16,8 +16,9 @@ mean over images.
 Results go to ``DATASET/evaluation/<method>_<resolution>[_<split>]/`` unless another folder
 is given: ``results.json`` (everything; ``inf`` is written as the string ``"inf"`` and NaN
 as ``null``), ``results.csv`` (one row per group, region and aggregation, plus one per
-image and region) and ``previews/`` (colourised prediction and error map of each scene's
-first lighting, at most 640 px wide), which ``transpec3d report`` shows.
+image and region) and ``previews/`` (colourised prediction and error map of the first
+lighting of the first :data:`PREVIEW_SCENES` scenes, at most 640 px wide), which
+``transpec3d report`` shows.
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ RESULTS_CSV = "results.csv"
 EVALUATION_DIR = "evaluation"
 GROUPS = ("all", "split", "category", "subcategory", "scene")
 RESULTS_FORMAT_VERSION = 1
+#: Scenes (the first ones) whose first lighting gets preview images: the report's gallery.
+PREVIEW_SCENES = 12
 
 
 def evaluate_dataset(root: str | os.PathLike, *, method: str | None = None,
@@ -139,7 +142,7 @@ def evaluate_dataset(root: str | os.PathLike, *, method: str | None = None,
                     cell["stats"] = cell["stats"] + stats
                     cell["images"].append(scores)
             images.append(record)
-            if index == 0:
+            if index == 0 and len(previews) < PREVIEW_SCENES:
                 previews.append(_write_previews(out_dir, entry, lighting, pred, errors, truth))
     results = {
         "format_version": RESULTS_FORMAT_VERSION,
@@ -297,20 +300,19 @@ def _load_truth(root: Path, entry: layout.SceneEntry, factor: int) -> dict:
         raise InputError(gt_path, f"ground truth is {_size(gt)} but the manifest says {width}x{height}")
     full_shape = gt.shape
     gt = metrics.downsample_disparity(gt, factor)
-    regions: dict[str, np.ndarray | None] = {"all": None}
+    regions: dict[str, list[int] | None] = {"all": None}
+    materials = None
     materials_path = folder / "materials0.png"
     if materials_path.is_file():
         materials = _read_label(materials_path, full_shape)[::factor, ::factor]
-        regions["ToM"] = np.isin(materials, list(layout.TOM_CODES))
-        regions["other"] = np.isin(materials, list(layout.OTHER_CODES))
+        regions["ToM"] = sorted(layout.TOM_CODES)
+        regions["other"] = sorted(layout.OTHER_CODES)
         for code in sorted(layout.TOM_CODES):  # "other" is the one diffuse code already
-            regions[layout.MATERIAL_CODES[code]] = materials == code
+            regions[layout.MATERIAL_CODES[code]] = [code]
     calib_path = folder / "calib.txt"
     calib = layout.read_calib_txt(calib_path) if calib_path.is_file() else None
-    valid = np.isfinite(gt)
-    regions = {name: None if mask is None else mask[valid] for name, mask in regions.items()}
-    return {"gt": gt, "valid": valid, "valid_gt": gt[valid], "regions": regions, "calib": calib, "full_shape": full_shape, "factor": factor,
-            "folder": folder}
+    return {"gt": gt, "materials": materials, "regions": regions, "calib": calib, "full_shape": full_shape,
+            "factor": factor, "folder": folder}
 
 
 def _read_label(path: Path, shape: tuple[int, int]) -> np.ndarray:
@@ -324,15 +326,8 @@ def _read_label(path: Path, shape: tuple[int, int]) -> np.ndarray:
 
 def _score_regions(errors: np.ndarray, predicted: np.ndarray, truth: dict) -> dict:
     """Region name -> (ErrorStats, metrics) of one image, for the regions with ground truth."""
-    # Compact the valid pixels once; the region masks of `truth` are over them.
-    valid = truth["valid"]
-    valid_errors, valid_predicted = errors[valid], predicted[valid]
-    scored = {}
-    for region, mask in truth["regions"].items():
-        stats, scores = metrics.region_scores(valid_errors, truth["valid_gt"], valid_predicted, mask)
-        if stats.n_gt:
-            scored[region] = (stats, scores)
-    return scored
+    scored = metrics.labelled_scores(errors, truth["gt"], predicted, truth["materials"], truth["regions"])
+    return {region: result for region, result in scored.items() if result[0].n_gt}
 
 
 def _group_keys(entry: layout.SceneEntry) -> list[tuple[str, str]]:
