@@ -9,9 +9,9 @@ resolution (then downsampled like the ground truth).
 Each image (scene × lighting) is scored on its valid ground truth, in regions: ``all``,
 and, when the scene has ``materials0.png``, ``ToM`` (Booster's transparent-or-mirror class,
 :data:`~transpec3d.dataset.layout.TOM_CODES`), ``other`` (diffuse) and each ToM material
-on its own (``transparent``, ``specular``...). Images are then grouped: ``all``, ``split``, ``category`` (top), ``subcategory``
-(top/sub) and ``scene``; each group and region is reported pooled over pixels and as the
-mean over images.
+on its own (``transparent``, ``specular``...). Images are then grouped: ``all``,
+``split``, ``category`` (top), ``subcategory`` (top/sub) and ``scene``; each group and
+region is reported pooled over pixels and as the mean over images.
 
 Results go to ``DATASET/evaluation/<method>_<resolution>[_<split>]/`` unless another folder
 is given: ``results.json`` (everything; ``inf`` is written as the string ``"inf"`` and NaN
