@@ -77,5 +77,8 @@ def test_page_renders_in_headless_chromium(report, tmp_path):
                             timeout=120)
     assert result.returncode == 0, result.stderr[-2000:]
     assert shot.is_file() and shot.stat().st_size > 20_000
-    dom = subprocess.run(command + ["--dump-dom", page.as_uri()], capture_output=True, text=True, timeout=120)
+    # With logging on, Chromium prints every console message (script errors...) as "CONSOLE".
+    dom = subprocess.run(command + ["--enable-logging=stderr", "--v=0", "--dump-dom", page.as_uri()],
+                         capture_output=True, text=True, timeout=120)
     assert dom.returncode == 0 and "transpec3d data set report" in dom.stdout and "By material class" in dom.stdout
+    assert ":CONSOLE" not in dom.stderr, dom.stderr[-2000:]
