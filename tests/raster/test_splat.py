@@ -54,6 +54,11 @@ def test_points_left_of_the_image_still_reach_column_zero():
     np.testing.assert_array_equal(image, [[4.0, np.nan]])
 
 
+def test_far_away_points_are_ignored():
+    image = simple_projection([[1e300, 0.0], [-1e300, 0.0], [0.0, 0.0]], [1.0, 2.0, 3.0], (1, 2))
+    np.testing.assert_array_equal(image, [[3.0, 3.0]])
+
+
 def test_non_finite_points_are_refused():
     with pytest.raises(TranspecError, match="NaN or infinite positions"):
         simple_projection([[np.nan, 0.0]], [1.0], (2, 2))

@@ -157,6 +157,15 @@ def test_degenerate_triangles_give_no_candidates():
     assert collinear_counts.sum() == 0 and np.all(np.isnan(collinear))
 
 
+def test_far_away_vertex_is_clamped_like_the_reference():
+    # The box of a triangle reaching x = 1e20 is clamped to the image; no integer overflow.
+    positions = np.array([[0.0, 0.0], [1e20, 0.0], [0.0, 3.0]])
+    values = np.array([1.0, 2.0, 3.0])
+    image = tmrp(positions, values, np.array([[0, 0], [1, 0], [0, 1]]), (4, 4), "none")
+    assert np.isfinite(image[0]).all() and np.isnan(image[3, 1:]).all()
+    assert np.nanmin(image) >= 1.0 - 1e-9 and np.nanmax(image) <= 3.0 + 1e-9
+
+
 def two_overlapping_surfaces():
     """Raster columns 0-1 (value 5) and 3-4 (value 9) seen on the same 3x3 pixels.
 

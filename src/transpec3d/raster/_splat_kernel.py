@@ -18,14 +18,13 @@ def splat_points(x, y, v, height, width, acc, count):
     counts as a candidate, as in the reference.
     """
     for i in range(x.shape[0]):
-        fx = math.floor(x[i])
-        fy = math.floor(y[i])
-        if fx < -1.0 or fy < -1.0 or fx >= width or fy >= height:
+        # Beyond these a point reaches no pixel (checked before rounding to an integer).
+        if x[i] < -1.0 or y[i] < -1.0 or x[i] >= width or y[i] >= height:
             continue
-        ix = int(fx)
-        iy = int(fy)
-        rx = x[i] - fx
-        ry = y[i] - fy
+        ix = math.floor(x[i])
+        iy = math.floor(y[i])
+        rx = x[i] - ix
+        ry = y[i] - iy
         value = v[i]
         for dy in range(2):
             py = iy + dy

@@ -103,9 +103,10 @@ def _edge_sign(px, py, ax, ay, bx, by):
 @njit(cache=True, inline="always")
 def _clamped_span(low, high, size):
     """Integer pixel range [floor(low), ceil(high)] clamped to [0, size-1]."""
-    first = min(max(math.floor(low), 0.0), size - 1.0)
-    last = min(max(math.ceil(high), 0.0), size - 1.0)
-    return int(first), int(last)
+    # Clamp before rounding: math.floor returns an int64, which far-away points overflow.
+    first = math.floor(min(max(low, 0.0), size - 1.0))
+    last = math.ceil(min(max(high, 0.0), size - 1.0))
+    return first, last
 
 
 @njit(cache=True, parallel=True)
@@ -250,10 +251,10 @@ def _rasterise_band(
                 twice_area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
                 single_run = abs(twice_area) > _SLIVER_RATIO * magnitude * magnitude
                 if single_run:
-                    first_x = max(first_x, int(math.ceil(low_x - _BOX_MARGIN)))
-                    last_x = min(last_x, int(math.floor(high_x + _BOX_MARGIN)))
-                    first_y = max(first_y, int(math.ceil(low_y - _BOX_MARGIN)))
-                    last_y = min(last_y, int(math.floor(high_y + _BOX_MARGIN)))
+                    first_x = max(first_x, math.ceil(max(low_x - _BOX_MARGIN, -1.0)))
+                    last_x = min(last_x, math.floor(min(high_x + _BOX_MARGIN, width)))
+                    first_y = max(first_y, math.ceil(max(low_y - _BOX_MARGIN, -1.0)))
+                    last_y = min(last_y, math.floor(min(high_y + _BOX_MARGIN, height)))
                 # The reference's skip rule above uses the whole image; now the band.
                 first_y = max(first_y, band_top) - band_top
                 last_y = min(last_y, band_bottom - 1) - band_top
