@@ -96,7 +96,8 @@ def test_missing_raster_property_names_it_and_suggests_simple(tmp_path):
     del columns["raster_y"]
     path = tmp_path / "noraster.ply"
     write_ply(path, columns)
-    with pytest.raises(InputError, match=r"noraster.ply: no raster property 'raster_y'.*--method simple"):
+    message = r"noraster.ply: no raster property 'raster_y'.*--method simple"
+    with pytest.raises(InputError, match=message):
         project_file(path, tmp_path / "out.pfm", 150, 120)
     assert not (tmp_path / "out.pfm").exists()
     project_file(path, tmp_path / "out.pfm", 150, 120, method="simple")

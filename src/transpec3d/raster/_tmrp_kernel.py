@@ -320,8 +320,9 @@ def _rasterise_band(
                             span[pixel, LOW_RY] = ry
                             span[pixel, HIGH_RY] = ry
                             continue
-                        if (raster_filter == FILTER_MIN and value < acc[pixel, REFERENCE_VALUE]) or (
-                            raster_filter == FILTER_MAX and value > acc[pixel, REFERENCE_VALUE]
+                        reference = acc[pixel, REFERENCE_VALUE]
+                        if (raster_filter == FILTER_MIN and value < reference) or (
+                            raster_filter == FILTER_MAX and value > reference
                         ):
                             acc[pixel, REFERENCE_VALUE] = value
                             span[pixel, REF_RX] = rx

@@ -1,4 +1,4 @@
-"""Simple projection: a bilinear splat without raster information (``ply2image --disable-raster``)."""
+"""Simple projection: a bilinear splat without raster indices (``ply2image --disable-raster``)."""
 
 from __future__ import annotations
 
