@@ -31,7 +31,8 @@ def capture(tmp_path_factory):
 
 def test_capture_has_every_pinned_file(capture):
     root, result = capture
-    expected = ["capture.yaml", "calibration/stereo/left_000.png", "calibration/stereo/right_001.png",
+    expected = ["capture.yaml", "calibration/stereo/left_000.png",
+                "calibration/stereo/right_001.png",
                 "calibration/camera3.yaml", "calibration/axis/sphere_02.ply",
                 "calibration/angle/prism_0.ply", "calibration/angle/prism_1.ply",
                 "calibration/wcs/sensor1.ply", "calibration/wcs/sensor2.ply",

@@ -239,7 +239,8 @@ def build_true_rig(config: dict, size_scale: float = 1.0) -> Rig:
         flags=int(s2["flags"]), alpha=float(s2["alpha"]))
     T_wcs_to_s = invert_transform(T_left_to_wcs)
     camera3_full = np.asarray(c3["size"], dtype=float)
-    camera3_position = T_left_to_wcs[:3, :3] @ np.asarray(c3["position_s_mm"]) + T_left_to_wcs[:3, 3]
+    camera3_position = (T_left_to_wcs[:3, :3] @ np.asarray(c3["position_s_mm"])
+                        + T_left_to_wcs[:3, 3])
     T_cam3_to_wcs = look_at(camera3_position, volume_centre_wcs(config))
     camera3 = MonoCamera(
         K=scaled_camera_matrix(c3["focal_px"], (camera3_full - 1) / 2, size_scale),
