@@ -265,6 +265,20 @@ def test_value_jump_options_cut_the_rubber_sheet():
     np.testing.assert_array_equal(same, joined)
 
 
+def test_relative_jump_keeps_steep_surfaces_and_cuts_steps():
+    # Values rx² steepen to steps of 13; between raster columns 4 and 5 a jump of 200.
+    rx, ry = np.meshgrid(np.arange(8), np.arange(3))
+    raster = np.stack([rx.ravel(), ry.ravel()], axis=1)
+    positions = 2.0 * raster.astype(float)
+    values = raster[:, 0] ** 2 + np.where(raster[:, 0] >= 5, 200.0, 0.0)
+    shape = (5, 15)
+    relative = tmrp(positions, values, raster, shape, "none", relative_value_jump=3.0)
+    assert np.all(np.isnan(relative[:, 9]))  # between columns 4 and 5: cut
+    assert np.all(np.isfinite(relative[:, 11:15]))  # steps 11 and 13 stay
+    absolute = tmrp(positions, values, raster, shape, "none", max_value_jump=12.0)
+    assert np.all(np.isnan(absolute[:, 13]))  # the absolute limit also cuts the step of 13
+
+
 def test_value_jump_must_be_positive():
     positions, values, raster = step_surface()
     with pytest.raises(TranspecError, match="positive"):

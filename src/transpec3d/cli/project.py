@@ -58,8 +58,9 @@ def _scale_options(axis: str, what: str):
               help="Drop triangles whose vertex values differ by more than this (value units, "
                    "after scaling), so depth discontinuities are not bridged. Off by default.")
 @click.option("--relative-value-jump", type=float, default=None,
-              help="Like --max-value-jump, in multiples of the median value step between "
-                   "raster neighbours (e.g. 10). Off by default.")
+              help="Like --max-value-jump, in multiples of the local value step (median "
+                   "over the 3x3 raster cells around; e.g. 5): cuts jumps, keeps steep "
+                   "surfaces. Off by default.")
 @click.option("--counts", "counts_path", type=click.Path(dir_okay=False), default=None,
               help="Also write the per-pixel candidate counts (TMRP) to this .npy or .pfm.")
 def project_command(input_ply, width, height, output, method, disable_raster, raster_filter,

@@ -110,7 +110,7 @@ def _clamped_span(low, high, size):
 
 
 @njit(cache=True, parallel=True)
-def project_bands(grid, x, y, v, raster_x, raster_y, max_value_jump, raster_filter,
+def project_bands(grid, x, y, v, raster_x, raster_y, jump_limits, raster_filter,
                   band_height, image, counts):
     """Project the raster cloud into `image` and `counts` (both (H, W), written in place).
 
@@ -133,11 +133,11 @@ def project_bands(grid, x, y, v, raster_x, raster_y, max_value_jump, raster_filt
         conflict_tiles = np.zeros(((band_bottom - band_top + tile - 1) // tile,
                                    (width + tile - 1) // tile), dtype=np.uint8)
         _rasterise_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high,
-                        height, width, band_top, band_bottom, max_value_jump, raster_filter,
+                        height, width, band_top, band_bottom, jump_limits, raster_filter,
                         False, conflict, conflict_tiles, acc, count, span)
         if filtering and _find_conflicts(width, acc, count, span, conflict, conflict_tiles):
             _rasterise_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high,
-                            height, width, band_top, band_bottom, max_value_jump,
+                            height, width, band_top, band_bottom, jump_limits,
                             raster_filter, True, conflict, conflict_tiles, acc, count, span)
         image[band_top:band_bottom] = finish_average(acc, count).reshape(-1, width)
         counts[band_top:band_bottom] = count.reshape(-1, width)
@@ -162,7 +162,7 @@ def _cell_row_extents(grid, y):
 @njit(cache=True)
 def _rasterise_band(
     grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high, height, width,
-    band_top, band_bottom, max_value_jump, raster_filter, conflict_pass, conflict,
+    band_top, band_bottom, jump_limits, raster_filter, conflict_pass, conflict,
     conflict_tiles, acc, count, span,
 ):
     """Rasterise the 2×2 cells of the raster `grid` (point indices, -1 empty) into a band.
@@ -181,8 +181,8 @@ def _rasterise_band(
     band_top, band_bottom : int
         The band's image rows ``[band_top, band_bottom)``; pixel ``p`` of the band state
         is image pixel ``(p % width, band_top + p // width)``.
-    max_value_jump : float
-        Triangles whose vertex values differ by more are skipped (inf: off).
+    jump_limits : ndarray (RH-1, RW-1) float64
+        Per cell: triangles whose vertex values differ by more are skipped (inf: off).
     raster_filter : int
         ``FILTER_NONE``, ``FILTER_MIN`` or ``FILTER_MAX``.
     conflict_pass : bool
@@ -231,7 +231,7 @@ def _rasterise_band(
                 rx0, ry0 = raster_x[i0], raster_y[i0]
                 rx1, ry1 = raster_x[i1], raster_y[i1]
                 rx2, ry2 = raster_x[i2], raster_y[i2]
-                if max(v0, v1, v2) - min(v0, v1, v2) > max_value_jump:
+                if max(v0, v1, v2) - min(v0, v1, v2) > jump_limits[cy, cx]:
                     continue
                 low_x, high_x = min(x0, x1, x2), max(x0, x1, x2)
                 low_y, high_y = min(y0, y1, y2), max(y0, y1, y2)

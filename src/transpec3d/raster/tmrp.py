@@ -69,10 +69,10 @@ def tmrp(
         between its vertex values exceeds this (value units), so that a depth
         discontinuity is not bridged by a "rubber sheet" from foreground to background.
     relative_value_jump : float, optional
-        Like `max_value_jump`, as a multiple of the cloud's typical step: the median
-        absolute value difference between horizontally or vertically adjacent raster
-        points (see :func:`typical_value_step`). If both are given, the smaller threshold
-        applies.
+        Like `max_value_jump`, as a multiple of the local value step around the triangle's
+        cell (see :func:`local_value_steps`): a jump well above the steps of the
+        neighbouring cells is a discontinuity, a steep surface is not. If both are given,
+        the smaller limit applies.
     return_counts : bool
         Also return how many candidates each pixel kept (after the filter).
 
@@ -102,7 +102,7 @@ def tmrp(
             f"unknown raster filter {raster_filter!r}; use one of {', '.join(RASTER_FILTERS)}"
         )
     raster_x, raster_y, grid = place_points_on_raster(raster_index, positions.shape[0])
-    jump = _value_jump_threshold(values, grid, max_value_jump, relative_value_jump)
+    jump_limits = _value_jump_limits(values, grid, max_value_jump, relative_value_jump)
 
     filter_code = {"none": _tmrp_kernel.FILTER_NONE, "min": _tmrp_kernel.FILTER_MIN,
                    "max": _tmrp_kernel.FILTER_MAX}[raster_filter]
@@ -110,7 +110,7 @@ def tmrp(
     counts = np.empty((height, width), dtype=np.int32)
     _tmrp_kernel.project_bands(
         grid, positions[:, 0].copy(), positions[:, 1].copy(), values, raster_x, raster_y,
-        jump, filter_code, _band_height(height), image, counts,
+        jump_limits, filter_code, _band_height(height), image, counts,
     )
     if return_counts:
         return image, counts
@@ -213,18 +213,57 @@ def _band_height(height):
     return max(_MIN_BAND_HEIGHT, -(-height // bands))
 
 
-def _value_jump_threshold(values, grid, max_value_jump, relative_value_jump):
-    threshold = np.inf
+def local_value_steps(values, grid):
+    """Typical value step around each raster cell, for the relative discontinuity test.
+
+    A cell's own step is the largest absolute value difference along its sides (between
+    present corners). The local step of a cell is the median of the own steps of the 3×3
+    cells around it, and at least the cloud's :func:`typical_value_step`: a depth jump
+    crosses one column or row of cells, so its neighbours' steps stay small, while on a
+    steep but continuous surface (a sphere's flank) all neighbours are steep alike.
+
+    Parameters
+    ----------
+    values : ndarray, shape (N,)
+        Point values.
+    grid : ndarray, shape (RH, RW), int32
+        Dense raster of point indices, -1 empty (from :func:`place_points_on_raster`).
+
+    Returns
+    -------
+    ndarray, shape (RH-1, RW-1), float64
+        Local step per cell (NaN where the 3×3 neighbourhood has no step at all).
+    """
+    dense = np.where(grid >= 0, values[np.maximum(grid, 0)], np.nan)
+    across = np.abs(np.diff(dense, axis=1))  # (RH, RW-1)
+    down = np.abs(np.diff(dense, axis=0))  # (RH-1, RW)
+    sides = np.stack([across[:-1], across[1:], down[:, :-1], down[:, 1:]])
+    own = np.full(sides.shape[1:], np.nan)
+    has_side = ~np.all(np.isnan(sides), axis=0)
+    own[has_side] = np.nanmax(sides[:, has_side], axis=0)
+    padded = np.pad(own, 1, constant_values=np.nan)
+    rows, columns = own.shape
+    around = np.stack([padded[dy:dy + rows, dx:dx + columns]
+                       for dy in range(3) for dx in range(3)])
+    local = np.full(own.shape, np.nan)
+    has_step = ~np.all(np.isnan(around), axis=0)
+    local[has_step] = np.nanmedian(around[:, has_step], axis=0)
+    floor = typical_value_step(values, grid)
+    return np.fmax(local, floor) if np.isfinite(floor) else local
+
+
+def _value_jump_limits(values, grid, max_value_jump, relative_value_jump):
+    """Largest vertex-value difference allowed per cell, (RH-1, RW-1); inf: no limit."""
+    limits = np.full((grid.shape[0] - 1, grid.shape[1] - 1), np.inf)
     if max_value_jump is not None:
         if not max_value_jump > 0:
             raise TranspecError(f"max_value_jump must be positive, got {max_value_jump}")
-        threshold = float(max_value_jump)
+        limits[:] = float(max_value_jump)
     if relative_value_jump is not None:
         if not relative_value_jump > 0:
             raise TranspecError(
                 f"relative_value_jump must be positive, got {relative_value_jump}"
             )
-        step = typical_value_step(values, grid)
-        if np.isfinite(step):
-            threshold = min(threshold, relative_value_jump * step)
-    return threshold
+        relative = relative_value_jump * local_value_steps(values, grid)
+        np.fmin(limits, relative, out=limits)  # NaN (no neighbour step): no limit
+    return limits
