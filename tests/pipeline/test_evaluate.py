@@ -81,6 +81,7 @@ def test_errors_on_tom_pixels_show_in_the_material_rows(dataset, tmp_path):
     assert _row(results, region="transparent")["pooled"]["bad_2"] == 100.0
     assert _row(results, region="other")["pooled"]["bad_2"] == 0.0
     assert _row(results, region="other")["pooled"]["mae"] == pytest.approx(0.25)
+    assert evaluate.material_contrast(results).startswith("bad_2 pooled: ToM 100.00 % vs other (diffuse) 0.00 %")
     n_tom = _row(results, region="ToM")["pooled"]["n_pixels"]
     n_all = _row(results)["pooled"]["n_pixels"]
     assert _row(results)["pooled"]["bad_2"] == pytest.approx(100 * n_tom / n_all)
@@ -170,4 +171,5 @@ def test_without_material_masks_only_the_all_region(tmp_path):
     folder = _write_predictions(root, tmp_path / "p", lambda s: _gt(root, s))
     results = evaluate.evaluate_dataset(root, predictions=folder)
     assert {r["region"] for r in results["groups"]} == {"all"}
+    assert evaluate.material_contrast(results) is None
     assert results["out_dir"] == str(root / "evaluation" / "p_full")

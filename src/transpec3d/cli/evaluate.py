@@ -44,11 +44,14 @@ def evaluate_command(dataset, method, predictions, split, resolution, missing, o
         return
     if dataset is None:
         raise TranspecError("give a DATASET with --method or --predictions, or --gt and --pred")
-    from transpec3d.pipeline.evaluate import evaluate_dataset, summary_rows
+    from transpec3d.pipeline.evaluate import evaluate_dataset, material_contrast, summary_rows
 
     results = evaluate_dataset(dataset, method=method, predictions=predictions, split=split,
                                resolution=resolution, missing=missing, out=out, png_scale=png_scale)
     _print_table(results, summary_rows(results))
+    contrast = material_contrast(results)
+    if contrast:
+        click.echo(contrast)
 
 
 def _format(value) -> str:

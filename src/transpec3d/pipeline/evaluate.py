@@ -265,6 +265,20 @@ def summary_rows(results: dict, groups: tuple[str, ...] = ("all", "split", "cate
              **row[aggregation]} for row in results["groups"] if row["group"] in groups]
 
 
+def material_contrast(results: dict, metric: str = "bad_2") -> str | None:
+    """One line comparing `metric` (pooled, whole selection) on ToM and on other pixels.
+
+    None when the data set has no material masks.
+    """
+    pooled = {row["region"]: row["pooled"][metric] for row in results["groups"] if row["group"] == "all"}
+    if "ToM" not in pooled or "other" not in pooled:
+        return None
+    names = [layout.MATERIAL_CODES[code] for code in sorted(layout.TOM_CODES)]
+    singles = ", ".join(f"{name} {pooled[name]:.2f}" for name in names if name in pooled)
+    return (f"{metric} pooled: ToM {pooled['ToM']:.2f} % vs other (diffuse) {pooled['other']:.2f} % "
+            f"({singles}; missing predictions: {results['missing']})")
+
+
 # --- scenes and ground truth ---------------------------------------------------------------
 
 

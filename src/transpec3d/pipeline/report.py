@@ -202,6 +202,7 @@ def _gallery_scene(root: Path, entry: layout.SceneEntry, img: Path) -> dict:
 
 def _method_section(results: dict, results_dir: Path, img: Path, gallery_ids: set[str]) -> dict:
     from transpec3d.metrics.disparity import BAD_THRESHOLDS, bad_name
+    from transpec3d.pipeline.evaluate import material_contrast
     from transpec3d.viz import plots
 
     label = results_dir.name
@@ -245,8 +246,10 @@ def _method_section(results: dict, results_dir: Path, img: Path, gallery_ids: se
     if error_maps:
         figures.append({"src": "img/error_colorbar.png", "alt": "error map colours",
                         "caption": "Error maps: 'inferno' over 0–8 px; grey no ground truth, cyan missing."})
+    contrast = material_contrast(results)
     return {"name": label,
             "note": f"{results['method']['kind']} method {results['method']['name']}, {results['resolution']} "
                     f"resolution, split {results.get('split') or 'all'}; {policy}; "
-                    f"{len(results['images'])} images; created {results.get('created', '?')}.",
+                    f"{len(results['images'])} images; created {results.get('created', '?')}."
+                    + (f" {contrast}." if contrast else ""),
             "tables": tables, "figures": figures, "error_maps": error_maps, "curves": curves}
