@@ -57,3 +57,11 @@ def test_argument_combinations(dataset, capsys):
     assert main(["evaluate", str(dataset)]) == 2
     assert main(["evaluate", "--gt", "a.pfm"]) == 2
     assert "--gt" in capsys.readouterr().err
+
+
+def test_unwritable_results_folder_is_a_user_error(dataset, tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["evaluate", str(dataset), "--method", "bm", "-o", str(blocker / "out")]) == 2
+    assert main(["report", str(dataset), "-o", str(blocker / "report")]) == 2
+    assert "choose another with -o" in capsys.readouterr().err

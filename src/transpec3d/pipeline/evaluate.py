@@ -112,7 +112,10 @@ def evaluate_dataset(root: str | os.PathLike, *, method: str | None = None,
         name = method
     out_dir = Path(out) if out is not None else root / EVALUATION_DIR / "_".join(
         [name, resolution] + ([split] if split else []))
-    (out_dir / "previews").mkdir(parents=True, exist_ok=True)
+    try:
+        (out_dir / "previews").mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InputError(out_dir, f"cannot create the results folder ({error.strerror}); choose another with -o") from None
 
     groups: dict[tuple[str, str, str], dict] = defaultdict(lambda: {"stats": metrics.ErrorStats.empty(), "images": []})
     images, previews = [], []

@@ -55,7 +55,10 @@ def build_report(root: str | os.PathLike, out: str | os.PathLike | None = None, 
         raise InputError(root / layout.MANIFEST_NAME, "the data set has no scene")
     out = Path(out) if out is not None else root / "report"
     img = out / "img"
-    img.mkdir(parents=True, exist_ok=True)
+    try:
+        img.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InputError(out, f"cannot create the report folder ({error.strerror}); choose another with -o") from None
 
     edges, counts = _disparity_histogram(root, manifest)
     plots.histogram_figure(edges, counts, img / "disparity_histogram.png", "disparity [px]",
