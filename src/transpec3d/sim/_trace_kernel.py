@@ -1,10 +1,13 @@
 """Numba kernels of the ray caster: the first hit of a ray with a set of packed primitives.
 
 A packed primitive ``i`` has a ``kind`` (see :mod:`transpec3d.sim.scene`), a world-to-local
-transform ``to_local[i]`` (4, 4, rigid) and ``params[i]`` (8,): the shape parameters in
-``params[i, :4]`` and a world-frame bounding sphere ``(cx, cy, cz, radius)`` in
-``params[i, 4:]`` (radius <= 0: unbounded). Ray parameters ``t`` are in units of the
-direction's length (mm for unit directions). Normals point out of the material.
+transform ``to_local[i]`` (4, 4, rigid) and ``params[i]`` (13,): the shape parameters in
+``params[i, :4]``, a world-frame bounding sphere ``(cx, cy, cz, radius)`` of the primitive
+in ``params[i, 4:8]`` (radius <= 0: unbounded), and on the first primitive of each object
+the bounding sphere of the whole object in ``params[i, 8:12]`` with the index of the first
+primitive after the object in ``params[i, 12]`` (radius 0 on the other rows), so that a ray
+far from an object skips all its primitives at once. Ray parameters ``t`` are in units of
+the direction's length (mm for unit directions). Normals point out of the material.
 """
 
 from __future__ import annotations
@@ -168,7 +171,7 @@ def first_hit(ox, oy, oz, dx, dy, dz, t_min, kind, to_local, params):
         Hits at ``t <= t_min`` are ignored (a small positive value for secondary rays).
     kind : int32 (M,)
     to_local : float64 (M, 4, 4)
-    params : float64 (M, 8)
+    params : float64 (M, 13)
 
     Returns
     -------
@@ -182,19 +185,20 @@ def first_hit(ox, oy, oz, dx, dy, dz, t_min, kind, to_local, params):
     by = 0.0
     bz = 0.0
     dd = dx * dx + dy * dy + dz * dz
-    for i in range(kind.shape[0]):
+    i = 0
+    while i < kind.shape[0]:
+        group_radius = params[i, 11]
+        if group_radius > 0.0 and not _may_hit_sphere(
+                params[i, 8], params[i, 9], params[i, 10], group_radius,
+                ox, oy, oz, dx, dy, dz, dd, t_min, best_t):
+            i = int(params[i, 12])
+            continue
         radius = params[i, 7]
-        if radius > 0.0:
-            cx = params[i, 4] - ox
-            cy = params[i, 5] - oy
-            cz = params[i, 6] - oz
-            along = (cx * dx + cy * dy + cz * dz) / dd
-            miss2 = cx * cx + cy * cy + cz * cz - along * along * dd
-            if miss2 > radius * radius:
-                continue
-            half = math.sqrt((radius * radius - miss2) / dd)
-            if along + half <= t_min or along - half >= best_t:
-                continue
+        if radius > 0.0 and not _may_hit_sphere(params[i, 4], params[i, 5], params[i, 6],
+                                                radius, ox, oy, oz, dx, dy, dz, dd, t_min,
+                                                best_t):
+            i += 1
+            continue
         m = to_local[i]
         lox = m[0, 0] * ox + m[0, 1] * oy + m[0, 2] * oz + m[0, 3]
         loy = m[1, 0] * ox + m[1, 1] * oy + m[1, 2] * oz + m[1, 3]
@@ -211,7 +215,22 @@ def first_hit(ox, oy, oz, dx, dy, dz, t_min, kind, to_local, params):
             bx = m[0, 0] * nx + m[1, 0] * ny + m[2, 0] * nz
             by = m[0, 1] * nx + m[1, 1] * ny + m[2, 1] * nz
             bz = m[0, 2] * nx + m[1, 2] * ny + m[2, 2] * nz
+        i += 1
     return best_t, bx, by, bz, best
+
+
+@njit(cache=True)
+def _may_hit_sphere(cx, cy, cz, radius, ox, oy, oz, dx, dy, dz, dd, t_min, t_max):
+    """Whether the ray ``o + t d`` meets the sphere for some t in (t_min, t_max)."""
+    cx -= ox
+    cy -= oy
+    cz -= oz
+    along = (cx * dx + cy * dy + cz * dz) / dd
+    miss2 = cx * cx + cy * cy + cz * cz - along * along * dd
+    if miss2 > radius * radius:
+        return False
+    half = math.sqrt((radius * radius - miss2) / dd)
+    return along + half > t_min and along - half < t_max
 
 
 @njit(cache=True, parallel=True)

@@ -20,6 +20,9 @@ from transpec3d.sim._trace_kernel import (  # noqa: F401  (first_hit is part of 
     cast_rays_kernel, first_hit, transform_directions)
 from transpec3d.sim.scene import SHAPE_PARAMS, Material, Scene, SceneObject
 
+#: Columns of the packed ``params``: shape, primitive bounds, object bounds and end.
+PARAMS_COLUMNS = SHAPE_PARAMS + 4 + 5
+
 __all__ = ["Hits", "PackedScene", "camera_rays", "cast_rays", "first_hit", "pack_scene",
            "pack_objects"]
 
@@ -34,8 +37,9 @@ class PackedScene:
         Primitive kinds (``SPHERE`` … ``PLANE``).
     to_local : float64 (M, 4, 4)
         World (wcs) to primitive-local transforms.
-    params : float64 (M, 8)
-        Shape parameters (``[:, :4]``) and world bounding spheres (``[:, 4:]``).
+    params : float64 (M, 13)
+        Shape parameters (``[:, :4]``), world bounding spheres of the primitives
+        (``[:, 4:8]``) and of whole objects (``[:, 8:13]``, see :mod:`._trace_kernel`).
     material : int32 (M,)
         Row of each primitive in the material table below.
     instance : int32 (M,)
@@ -143,13 +147,18 @@ def pack_objects(objects: list[SceneObject], background: SceneObject | None,
             materials.append(obj.material)
         material_row = materials.index(obj.material)
         T_wcs_to_object = invert_transform(T_object_to_wcs)
+        spheres = []
         for primitive in obj.primitives:
             T_local_to_wcs = T_object_to_wcs @ primitive.pose
             centre, radius = primitive.bounding_sphere()
-            bounds = [*(T_object_to_wcs[:3, :3] @ centre + T_object_to_wcs[:3, 3]), radius]
+            spheres.append((T_object_to_wcs[:3, :3] @ centre + T_object_to_wcs[:3, 3], radius))
             shape = list(primitive.params) + [0.0] * (SHAPE_PARAMS - len(primitive.params))
-            rows.append((primitive.kind, invert_transform(T_local_to_wcs), shape + bounds,
-                         material_row, instance, T_wcs_to_object))
+            rows.append([primitive.kind, invert_transform(T_local_to_wcs),
+                         shape + [*spheres[-1][0], radius] + [0.0] * 5, material_row,
+                         instance, T_wcs_to_object])
+        if obj.primitives:
+            first = len(rows) - len(obj.primitives)
+            rows[first][2][8:] = [*_enclosing_sphere(spheres), float(len(rows))]
     count = len(rows)
 
     def column(i, dtype, shape):
@@ -160,7 +169,7 @@ def pack_objects(objects: list[SceneObject], background: SceneObject | None,
 
     return PackedScene(
         kind=column(0, np.int32, ()), to_local=column(1, float, (4, 4)),
-        params=column(2, float, (2 * SHAPE_PARAMS,)), material=column(3, np.int32, ()),
+        params=column(2, float, (PARAMS_COLUMNS,)), material=column(3, np.int32, ()),
         instance=column(4, np.int32, ()), to_object=column(5, float, (4, 4)),
         materials=tuple(materials), material_code=table("code", np.int32),
         refractive_index=table("refractive_index", float), albedo=table("albedo", float),
@@ -170,6 +179,18 @@ def pack_objects(objects: list[SceneObject], background: SceneObject | None,
         absorption_per_mm=table("absorption_per_mm", float),
         object_ids=tuple(obj.id for obj in objects), table_angle_deg=float(table_angle_deg),
         motion=np.asarray(motion, dtype=float))
+
+
+def _enclosing_sphere(spheres) -> tuple[float, float, float, float]:
+    """A sphere (cx, cy, cz, radius) around bounding spheres; radius 0 when one of them is
+    unbounded."""
+    if any(radius <= 0 for _, radius in spheres):
+        return 0.0, 0.0, 0.0, 0.0
+    centres = np.array([centre for centre, _ in spheres])
+    radii = np.array([radius for _, radius in spheres])
+    low = np.min(centres - radii[:, None], axis=0)
+    middle = (low + np.max(centres + radii[:, None], axis=0)) / 2
+    return (*middle.tolist(), float(np.max(np.linalg.norm(centres - middle, axis=1) + radii)))
 
 
 def cast_rays(packed: PackedScene, origins: np.ndarray, directions: np.ndarray, *,
@@ -197,12 +218,15 @@ def cast_rays(packed: PackedScene, origins: np.ndarray, directions: np.ndarray, 
         raise ValueError(f"origins {origins.shape} and directions {directions.shape} differ")
     skip = np.isin(packed.material_code[packed.material], list(opaque_skip_codes))
     kept = np.flatnonzero(~skip).astype(np.int32)
+    params = packed.params[kept]
+    if skip.any():  # object ends now count kept rows only
+        params[:, 12] = np.searchsorted(kept, params[:, 12])
     n = origins.shape[0]
     t, points, normals = np.empty(n), np.empty((n, 3)), np.empty((n, 3))
     primitive, material, instance, code = (np.empty(n, dtype=np.int32) for _ in range(4))
     cast_rays_kernel(origins, directions, float(t_min), packed.kind[kept],
                      np.ascontiguousarray(packed.to_local[kept]),
-                     np.ascontiguousarray(packed.params[kept]), kept, packed.material,
+                     np.ascontiguousarray(params), kept, packed.material,
                      packed.instance, packed.material_code, t, points, normals, primitive,
                      material, instance, code)
     return Hits(t=t, points=points, normals=normals, primitive=primitive, instance=instance,
