@@ -9,7 +9,15 @@ Prints, as medians over the runs:
   seconds per stage summed over the scenes;
 - resuming the finished data set (target <= 5 s).
 
-Usage: ``python benchmarks/bench_annotate.py [--runs N] [--scenes N] [--lightings N]``.
+With ``--accuracy`` it also calibrates the rig from the capture's calibration scans
+(``transpec3d.pipeline.calibrate``), annotates with the calibrated rig and with the true
+rig, and prints the ground truth against the simulator's analytic truth (object pixels
+sensor1 saw, 2 px from silhouettes): median and 95th percentile |error| (targets 0.05 and
+0.25 px), density (target >= 99 %), and ground-truth pixels on metal/thin film and on the
+background (target 0).
+
+Usage: ``python benchmarks/bench_annotate.py [--runs N] [--scenes N] [--lightings N]
+[--accuracy]``.
 """
 
 from __future__ import annotations
@@ -48,6 +56,7 @@ def main(argv=None) -> int:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--scenes", type=int, default=20)
     parser.add_argument("--lightings", type=int, default=6)
+    parser.add_argument("--accuracy", action="store_true")
     args = parser.parse_args(argv)
     capture = ensure_capture(OUT / "annotate_capture", args.scenes, args.lightings)
     rig = capture / "truth" / "rig.yaml"
@@ -74,7 +83,37 @@ def main(argv=None) -> int:
     names = [name for name in stages[0] if name != "wall"]
     print("  CPU seconds per stage (summed over scenes, median over runs): " + ", ".join(
         f"{name} {statistics.median(s.get(name, 0.0) for s in stages):.1f}" for name in names))
-    return 0 if all(median[name] <= TARGETS_S[name] for name in median) else 1
+    ok = all(median[name] <= TARGETS_S[name] for name in median)
+    if args.accuracy:
+        ok &= accuracy(capture, dataset)
+    return 0 if ok else 1
+
+
+def accuracy(capture: Path, dataset_true_rig: Path) -> bool:
+    """Print the ground truth against the truth, with the calibrated and the true rig."""
+    from transpec3d.pipeline.calibrate import calibrate_capture
+    from transpec3d.pipeline.demo import compare_with_truth
+    from transpec3d.rig.rigfile import load_rig
+
+    rig_path = OUT / "annotate_rig.yaml"
+    start = time.perf_counter()
+    calibrated = calibrate_capture(capture, out=rig_path).rig
+    print(f"calibrated the rig in {time.perf_counter() - start:.0f} s")
+    dataset = OUT / "annotate_dataset_calibrated"
+    annotate_capture(capture, rig_path, dataset)
+    ok = True
+    for name, folder, calib in (("calibrated rig", dataset, calibrated.sensor2),
+                                ("true rig", dataset_true_rig,
+                                 load_rig(capture / "truth" / "rig.yaml").sensor2)):
+        pooled, _ = compare_with_truth(capture, folder, calib)
+        median, p95 = pooled.quantile(0.5), pooled.quantile(0.95)
+        print(f"  {name}: {pooled.scored} scored px, median |error| {median:.4f} px "
+              f"(<= 0.05), p95 {p95:.4f} px (<= 0.25), density {100 * pooled.density:.2f} % "
+              f"(>= 99), all object pixels sensor1 saw {100 * pooled.object_with_gt / max(pooled.object_pixels, 1):.2f} %, "
+              f"GT on metal/thin film {pooled.leaks_invisible} px, on background "
+              f"{pooled.leaks_background} px")
+        ok &= median <= 0.05 and p95 <= 0.25 and pooled.density >= 0.99
+    return ok
 
 
 if __name__ == "__main__":

@@ -210,7 +210,8 @@ def annotate_scene(inputs: SceneInputs, rig: Rig, params: AnnotateParams = Annot
     Raises
     ------
     TranspecError
-        Inconsistent inputs (image or mask sizes, no point left to project).
+        Inconsistent inputs (image or mask sizes). A scene without any projectable object
+        point is not an error: its maps are empty.
     """
     calib = rig.sensor2
     width, height = calib.rect_size

@@ -127,7 +127,9 @@ def annotate_capture(capture_dir, rig_path, out_dir, *, workers=None, progress=N
     out_dir : path
         Data-set directory (created; an earlier run's results are reused where valid).
     workers : int, optional
-        Worker processes; default ``os.cpu_count()``; 1 runs in this process.
+        Worker processes; default ``os.cpu_count()``; 1 runs in this process. Workers come
+        from a fork server (a fresh interpreter), so a script that calls this with several
+        workers needs the usual ``if __name__ == "__main__":`` guard.
     progress : callable, optional
         ``progress(done, total, scene_id, status)`` after each scene, status ``"done"`` or
         ``"skipped"``.
@@ -163,14 +165,13 @@ def annotate_capture(capture_dir, rig_path, out_dir, *, workers=None, progress=N
     out = Path(out_dir)
     (out / "scenes").mkdir(parents=True, exist_ok=True)
     _remove_leftovers(out / "scenes")
-    rig_bytes = rig_path.read_bytes()
-    write_bytes_atomic(out / RIG_FILE, rig_bytes)
+    write_bytes_atomic(out / RIG_FILE, rig_path.read_bytes())
     rig_sha = sha256_file(out / RIG_FILE)
     parameters = _manifest_parameters(annotate_params, settings, class_root)
     manifest = Manifest(parameters=parameters, rig={"file": RIG_FILE, "sha256": rig_sha})
 
     reusable = _reusable_entries(out, manifest, jobs)
-    entries = {scene_id: entry for scene_id, entry in reusable.items()}
+    entries = dict(reusable)
     result = AnnotateResult(dataset=out, parameters=parameters)
     result.skipped = sorted(reusable)
     todo = [job for job in jobs if job.scene_id not in reusable]
