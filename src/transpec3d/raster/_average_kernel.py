@@ -29,9 +29,8 @@ N_AVERAGE_COLUMNS = 3
 
 
 @njit(cache=True)
-def finish_average(acc, count):
-    """Final value of every pixel, shape ``(P,)``, NaN where there is none."""
-    image = np.empty(count.shape[0])
+def finish_average(acc, count, image):
+    """Write the final value of every pixel into `image` (flat, ``(P,)``), NaN if none."""
     for pixel in range(count.shape[0]):
         n = count[pixel]
         if n == 0:
@@ -42,4 +41,3 @@ def finish_average(acc, count):
             image[pixel] = np.nan
         else:
             image[pixel] = acc[pixel, SUM_WEIGHTED_VALUE] / acc[pixel, SUM_WEIGHT]
-    return image

@@ -111,36 +111,63 @@ def _clamped_span(low, high, size):
 
 @njit(cache=True, parallel=True)
 def project_bands(grid, x, y, v, raster_x, raster_y, jump_limits, raster_filter,
-                  band_height, image, counts):
-    """Project the raster cloud into `image` and `counts` (both (H, W), written in place).
+                  band_height, width, threads, image, counts):
+    """Project the raster cloud into `image` and `counts` (flat ``(H*W,)``, in place).
 
     Parameters are those of :func:`_rasterise_band`; `band_height` is the number of image
-    rows per band.
+    rows per band. Worker ``t`` of `threads` takes bands ``t, t + threads, …`` and reuses
+    one band's state for them, so memory stays at a few bands and pages are not faulted
+    in again for every band.
     """
-    height, width = image.shape
+    height = image.shape[0] // width
     cell_row_low, cell_row_high = _cell_row_extents(grid, y)
     n_bands = (height + band_height - 1) // band_height
+    band_pixels = band_height * width
+    filtering = raster_filter != FILTER_NONE
     tile = 1 << TILE_SHIFT
-    for band in prange(n_bands):
-        band_top = band * band_height
-        band_bottom = min(height, band_top + band_height)
-        pixels = (band_bottom - band_top) * width
-        filtering = raster_filter != FILTER_NONE
-        acc = np.zeros((pixels, N_FILTER_ACC_COLUMNS if filtering else N_AVERAGE_COLUMNS))
-        count = np.zeros(pixels, dtype=np.int32)
-        span = np.zeros((pixels if filtering else 0, N_SPAN_COLUMNS), dtype=np.int16)
-        conflict = np.zeros(pixels if filtering else 0, dtype=np.uint8)
-        conflict_tiles = np.zeros(((band_bottom - band_top + tile - 1) // tile,
-                                   (width + tile - 1) // tile), dtype=np.uint8)
+    tile_shape = ((band_height + tile - 1) // tile, (width + tile - 1) // tile)
+    acc_of = np.empty((threads, band_pixels,
+                       N_FILTER_ACC_COLUMNS if filtering else N_AVERAGE_COLUMNS))
+    count_of = np.empty((threads, band_pixels), dtype=np.int32)
+    span_of = np.empty((threads, band_pixels if filtering else 0, N_SPAN_COLUMNS),
+                       dtype=np.int16)
+    conflict_of = np.empty((threads, band_pixels if filtering else 0), dtype=np.uint8)
+    tiles_of = np.empty((threads,) + tile_shape, dtype=np.uint8)
+    for thread in prange(threads):
+        for band in range(thread, n_bands, threads):
+            _project_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high,
+                          height, width, band * band_height, band_height, jump_limits,
+                          raster_filter, acc_of[thread], count_of[thread], span_of[thread],
+                          conflict_of[thread], tiles_of[thread], image, counts)
+
+
+@njit(cache=True)
+def _project_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high, height,
+                  width, band_top, band_height, jump_limits, raster_filter, acc_buffer,
+                  count_buffer, span_buffer, conflict_buffer, conflict_tiles, image, counts):
+    """One band: clear the state buffers, rasterise, resolve conflicts, write results."""
+    band_bottom = min(height, band_top + band_height)
+    pixels = (band_bottom - band_top) * width
+    filtering = raster_filter != FILTER_NONE
+    acc = acc_buffer[:pixels]
+    count = count_buffer[:pixels]
+    span = span_buffer[:pixels]
+    conflict = conflict_buffer[:pixels]
+    acc[:] = 0.0
+    count[:] = 0
+    conflict[:] = 0
+    conflict_tiles[:] = 0
+    # span needs no clearing: a pixel's first candidate initialises it.
+    _rasterise_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high,
+                    height, width, band_top, band_bottom, jump_limits, raster_filter,
+                    False, conflict, conflict_tiles, acc, count, span)
+    if filtering and _find_conflicts(width, acc, count, span, conflict, conflict_tiles):
         _rasterise_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high,
-                        height, width, band_top, band_bottom, jump_limits, raster_filter,
-                        False, conflict, conflict_tiles, acc, count, span)
-        if filtering and _find_conflicts(width, acc, count, span, conflict, conflict_tiles):
-            _rasterise_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high,
-                            height, width, band_top, band_bottom, jump_limits,
-                            raster_filter, True, conflict, conflict_tiles, acc, count, span)
-        image[band_top:band_bottom] = finish_average(acc, count).reshape(-1, width)
-        counts[band_top:band_bottom] = count.reshape(-1, width)
+                        height, width, band_top, band_bottom, jump_limits,
+                        raster_filter, True, conflict, conflict_tiles, acc, count, span)
+    first = band_top * width
+    finish_average(acc, count, image[first:first + pixels])
+    counts[first:first + pixels] = count
 
 
 @njit(cache=True)

@@ -38,4 +38,6 @@ def simple_projection(positions, values, shape) -> np.ndarray:
     _splat_kernel.splat_points(
         positions[:, 0].copy(), positions[:, 1].copy(), values, height, width, acc, count
     )
-    return _average_kernel.finish_average(acc, count).reshape(height, width)
+    image = np.empty((height, width))
+    _average_kernel.finish_average(acc, count, image.reshape(-1))
+    return image

@@ -106,11 +106,15 @@ def tmrp(
 
     filter_code = {"none": _tmrp_kernel.FILTER_NONE, "min": _tmrp_kernel.FILTER_MIN,
                    "max": _tmrp_kernel.FILTER_MAX}[raster_filter]
+    import numba
+
+    threads = numba.get_num_threads()
     image = np.empty((height, width))
     counts = np.empty((height, width), dtype=np.int32)
     _tmrp_kernel.project_bands(
         grid, positions[:, 0].copy(), positions[:, 1].copy(), values, raster_x, raster_y,
-        jump_limits, filter_code, _band_height(height), image, counts,
+        jump_limits, filter_code, _band_height(height, threads), width, threads,
+        image.reshape(-1), counts.reshape(-1),
     )
     if return_counts:
         return image, counts
@@ -205,12 +209,9 @@ def typical_value_step(values, grid):
     return float(np.median(steps)) if steps.size else float("nan")
 
 
-def _band_height(height):
+def _band_height(height, threads):
     """Rows per band: a few bands per thread, so threads stay busy and bands small."""
-    import numba
-
-    bands = _BANDS_PER_THREAD * numba.get_num_threads()
-    return max(_MIN_BAND_HEIGHT, -(-height // bands))
+    return max(_MIN_BAND_HEIGHT, -(-height // (_BANDS_PER_THREAD * threads)))
 
 
 def local_value_steps(values, grid):
