@@ -22,6 +22,9 @@ from transpec3d.io.image import write_image
 from transpec3d.io.pfm import write_pfm
 from transpec3d.sim.trace import PackedScene, camera_rays, cast_rays
 
+_RAY_CACHE: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+_RAY_CACHE_SIZE = 2
+
 TRUTH_README = """\
 # Simulator truth
 
@@ -83,10 +86,9 @@ def scene_truth(packed: PackedScene, rig, *, camera3: bool = False) -> SceneTrut
     T_s_to_wcs = invert_transform(rig.T_wcs_to_s)
     T_right_to_wcs = T_s_to_wcs @ invert_transform(make_transform(calib.R, calib.T))
     T_wcs_to_s_rect = make_transform(calib.R1, np.zeros(3)) @ rig.T_wcs_to_s
-    left = cast_rays(packed, *camera_rays(calib.P1[:, :3], None, calib.rect_size, T_s_to_wcs,
-                                          rectified_R=calib.R1))
-    right = cast_rays(packed, *camera_rays(calib.P2[:, :3], None, calib.rect_size,
-                                           T_right_to_wcs, rectified_R=calib.R2))
+    left = cast_rays(packed, *_rectified_rays(calib.P1, calib.R1, calib.rect_size, T_s_to_wcs))
+    right = cast_rays(packed, *_rectified_rays(calib.P2, calib.R2, calib.rect_size,
+                                               T_right_to_wcs))
     disp0 = disparity_of_points(left.points, T_wcs_to_s_rect, calib).reshape(height, width)
     disp1 = disparity_of_points(right.points, T_wcs_to_s_rect, calib).reshape(height, width)
     on_object = left.instance > 0
@@ -122,6 +124,17 @@ def disparity_of_points(points_wcs: np.ndarray, T_wcs_to_s_rect: np.ndarray,
         disparity = calib.focal * calib.baseline / depth - calib.doffs
     disparity[~(depth > 0) | ~(disparity >= 0)] = np.nan
     return disparity.astype(np.float32)
+
+
+def _rectified_rays(P, R_rect, size, T_cam_to_wcs):
+    """Rays of a rectified view; the last two views are kept, since every scene of a
+    capture is seen by the same two (the rays cost as much as casting them)."""
+    key = tuple(np.asarray(a, dtype=float).tobytes() for a in (P, R_rect, size, T_cam_to_wcs))
+    if key not in _RAY_CACHE:
+        while len(_RAY_CACHE) >= _RAY_CACHE_SIZE:
+            _RAY_CACHE.pop(next(iter(_RAY_CACHE)))
+        _RAY_CACHE[key] = camera_rays(P[:, :3], None, size, T_cam_to_wcs, rectified_R=R_rect)
+    return _RAY_CACHE[key]
 
 
 def _camera3_depth(packed: PackedScene, rig) -> np.ndarray:
