@@ -9,10 +9,12 @@ import pytest
 
 from transpec3d.geometry.transform import make_transform, rotation_about_axis
 from transpec3d.sim import scene as S
-from transpec3d.sim._render_kernel import ENVIRONMENT_RADIANCE, TEXTURE_CONTRAST
+from transpec3d.sim._render_kernel import (ENVIRONMENT_RADIANCE, LOW_TEXTURE_CONTRAST,
+                                          METAL_DIFFUSE, TEXTURE_CONTRAST, TRANSLUCENT_PASS,
+                                          TRANSLUCENT_SCATTER, shininess_from_roughness)
 from transpec3d.sim.config import build_true_rig, default_sim_config
 from transpec3d.sim.generator import single_kind_scene
-from transpec3d.sim.lighting import fresnel_dielectric
+from transpec3d.sim.lighting import blinn_phong, fresnel_dielectric
 from transpec3d.sim.render import (EXPOSURE_DN, emitter_positions, expose, raw_camera_directions,
                                    render_camera3, render_radiance_images, render_stereo_raw,
                                    scaled_camera)
@@ -44,14 +46,15 @@ def wall(z=300.0):
     return S.SceneObject("wall", "wall", PAPER, (S.plane(pose, flip=True),))
 
 
-def expected_diffuse(packed, points, distances, normals, emitter, power):
+def expected_diffuse(packed, points, distances, normals, emitter, power, material=PAPER,
+                     contrast=TEXTURE_CONTRAST):
     """Hand-shaded radiance of unshadowed diffuse points (textured albedo, Lambert, ambient)."""
     prim = cast_rays(packed, points - 0.01 * normals, normals).primitive  # the surface itself
     local = np.einsum("nij,nj->ni", packed.to_object[prim][:, :3, :3], points) \
         + packed.to_object[prim][:, :3, 3]
-    texture = np.array([solid_texture(*p, PAPER.texture_seed, PAPER.texture_scale_mm,
+    texture = np.array([solid_texture(*p, material.texture_seed, material.texture_scale_mm,
                                       d / K_SMALL[0, 0]) for p, d in zip(local, distances)])
-    albedo = PAPER.albedo * (1 - TEXTURE_CONTRAST + 2 * TEXTURE_CONTRAST * texture)
+    albedo = material.albedo * (1 - contrast + 2 * contrast * texture)
     to_light = emitter - points
     r = np.linalg.norm(to_light, axis=1)
     cos = np.maximum(0.0, np.sum(normals * to_light, axis=1) / r)
@@ -112,14 +115,18 @@ def test_shadows_of_an_opaque_and_of_a_glass_plate(kind):
     np.testing.assert_allclose(image.ravel()[clean], expected[clean], rtol=1e-5)
 
 
-def test_thin_glass_plate_transmits_fresnel_squared():
-    """A 2 mm plate in front of the wall: the wall is seen at (1-R₁)(1-R₂), shifted by the
-    plate's refraction, plus the reflected branches (environment)."""
+@pytest.mark.parametrize("kind", ["transparent", "translucent"])
+def test_plate_in_front_of_the_wall(kind):
+    """A 2 mm plate (faces z = 99, 101) before the wall, ambient light only: the wall is seen
+    shifted by the plate's refraction at (1-R)² (glass; the translucent plate passes a
+    further TRANSLUCENT_PASS and scatters TRANSLUCENT_SCATTER of the entering light back
+    with little texture), and the reflected branches see the environment."""
     n = 1.5
-    plate = S.SceneObject("plate", "plate", S.Material("glass", "transparent", refractive_index=n),
+    material = S.Material("plate", kind, refractive_index=n, albedo=0.8, texture_seed=9)
+    plate = S.SceneObject("plate", "plate", material,
                           (S.box((400.0, 400.0, 2.0), (0.0, 0.0, 100.0)),))
     packed = pack_objects([plate], wall(), np.eye(4))
-    emitter, power = np.array([0.0, 0.0, -1.0]), 0.0       # ambient light only
+    emitter, power = np.array([0.0, 0.0, -1.0]), 0.0
     image = render_small(packed, emitter, power)
     origins, d = camera_rays(K_SMALL, None, SIZE, np.eye(4))
     cos_out = d[:, 2]
@@ -132,13 +139,40 @@ def test_thin_glass_plate_transmits_fresnel_squared():
     direction_xy = d[:, :2] / np.maximum(lateral, 1e-12)[:, None]
     points = origins + (300.0 / cos_out)[:, None] * d
     points[:, :2] += shift[:, None] * direction_xy
-    length = 98.0 / cos_out + 2.0 / cos_in + 199.0 / cos_out
-    wall_radiance = expected_diffuse(packed, points, length, np.tile([0, 0, -1.0], (len(d), 1)),
-                                     emitter, power)
+    length = 99.0 / cos_out + 2.0 / cos_in + 199.0 / cos_out
+    facing = np.tile([0, 0, -1.0], (len(d), 1))
+    wall_radiance = expected_diffuse(packed, points, length, facing, emitter, power)
     r = np.array([fresnel_dielectric(c, 1.0, n) for c in cos_out])   # equal at both faces
-    expected = (1 - r) ** 2 * wall_radiance + r * ENVIRONMENT_RADIANCE \
-        + (1 - r) * r * ENVIRONMENT_RADIANCE
-    np.testing.assert_allclose(image.ravel(), expected, rtol=2e-3)
+    passed = 1.0 if kind == "transparent" else TRANSLUCENT_PASS
+    expected = (1 - r) * passed * (1 - r) * wall_radiance + r * ENVIRONMENT_RADIANCE \
+        + (1 - r) * passed * r * ENVIRONMENT_RADIANCE
+    if kind == "translucent":
+        entry = origins + (99.0 / cos_out)[:, None] * d
+        expected += (1 - r) * TRANSLUCENT_SCATTER * expected_diffuse(
+            packed, entry, 99.0 / cos_out, facing, emitter, power, material,
+            LOW_TEXTURE_CONTRAST)
+    np.testing.assert_allclose(image.ravel(), expected, rtol=1e-5)
+
+
+def test_metal_shows_a_highlight_a_dark_diffuse_term_and_reflects():
+    steel = S.Material("steel", "metal", albedo=0.7, roughness=0.2, texture_seed=2)
+    pose = make_transform(np.eye(3), np.array([0.0, 0.0, 300.0]))
+    sheet = S.SceneObject("sheet", "sheet", steel, (S.plane(pose, flip=True),))
+    packed = pack_objects([sheet], None, np.eye(4))
+    lamp, power = np.array([20.0, 10.0, -5.0]), 9.0e4
+    image = render_small(packed, lamp, power)
+    origins, d = camera_rays(K_SMALL, None, SIZE, np.eye(4))
+    hits = cast_rays(packed, origins, d)
+    diffuse = METAL_DIFFUSE * expected_diffuse(packed, hits.points, hits.t, hits.normals, lamp,
+                                               power, steel, LOW_TEXTURE_CONTRAST)
+    to_lamp = lamp - hits.points
+    distance = np.linalg.norm(to_lamp, axis=1)
+    lobe = np.array([blinn_phong(*normal, *(-view), *(light / dist),
+                                 shininess_from_roughness(0.2))
+                     for normal, view, light, dist in zip(hits.normals, d, to_lamp, distance)])
+    expected = diffuse + 0.7 * power / distance**2 * lobe + 0.7 * ENVIRONMENT_RADIANCE
+    np.testing.assert_allclose(image.ravel(), expected, rtol=1e-5)
+    assert image.max() > 3 * np.median(image)                      # the highlight stands out
 
 
 @pytest.mark.parametrize("flip", [False, True])
