@@ -93,8 +93,8 @@ _DEFAULTS: dict[str, Any] = {
         "sphere_bar_poses": 4,
     },
     "calibration": {
-        "board_inner_corners": [9, 6],
-        "board_square_mm": 15.0,
+        "board_inner_corners": [8, 6],
+        "board_square_mm": 20.0,
         "board_views": 14,
         "board_max_shift_mm": 105.0,
         "board_calibrate_flags": 128,
