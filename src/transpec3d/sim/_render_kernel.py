@@ -20,6 +20,9 @@ Because the geometry of the paths does not depend on the lighting, each path is 
 and every diffuse or glossy vertex is shaded for all L emitters, into ``radiance (L, N)``.
 Radiance is in units where a white Lambertian surface facing an emitter at its reference
 distance has 1 (the caller sets the emitter powers).
+
+numba's on-disk cache of these kernels is keyed to this file only: after changing
+:mod:`..texture` or :mod:`..lighting`, touch this file so the kernels are recompiled.
 """
 
 from __future__ import annotations
