@@ -84,8 +84,8 @@ def render_camera3(packed: PackedScene, rig_truth, rng: np.random.Generator) -> 
     """
     camera = rig_truth.camera3
     T_cam3_to_wcs = invert_transform(rig_truth.T_wcs_to_s) @ invert_transform(camera.T_s_to_cam3)
-    table_centre_cam3 = (invert_transform(T_cam3_to_wcs) @ np.append(rig_truth.axis.point, 1.0))[:3]
-    lamp_cam3 = np.array([0.0, -0.25 * np.linalg.norm(table_centre_cam3), 0.0])
+    scene_distance = np.linalg.norm(rig_truth.axis.point - T_cam3_to_wcs[:3, 3])
+    lamp_cam3 = np.array([0.0, -0.25 * scene_distance, 0.0])
     emitters = (T_cam3_to_wcs[:3, :3] @ lamp_cam3 + T_cam3_to_wcs[:3, 3]).reshape(1, 3)
     radiance = render_radiance_images(packed, camera.K, camera.D, camera.size, T_cam3_to_wcs,
                                       emitters, emitter_powers(emitters, rig_truth),
