@@ -1,7 +1,8 @@
 """Numba kernels of TMRP: raster placement and triangle rasterisation (DESIGN.md §4.7).
 
-The image is processed in horizontal bands, in parallel; each band keeps its own pixel
-state (so memory stays near the size of the output) and visits the raster cells in the
+The image is processed in horizontal bands of rows; :func:`project_band` does one band
+with its own pixel state (so memory stays near the size of the output) and releases the
+GIL, so the caller runs bands on several Python threads. It visits the raster cells in the
 reference program's order, so every pixel sees its candidates in that order. Storing every
 candidate would take hundreds of MB for a 0.37 Mpx raster, so within a band the reference
 filter is resolved on the fly:
@@ -12,15 +13,19 @@ filter is resolved on the fly:
 2. :func:`_find_conflicts` marks the pixels where some candidate lies more than 1 raster
    step from the reference (foreground and background meet there; typically a few
    percent of the pixels) and clears their sums.
-3. A second pass (``conflict_pass=True``) re-rasterises only the triangles touching a
-   marked 8×8 tile and accumulates, in marked pixels, the candidates within ±1 of the
-   reference.
+3. A second pass (``conflict_pass=True``) re-rasterises only the cells touching a marked
+   8×8 tile and accumulates, in marked pixels, the candidates within ±1 of the reference.
 
 Candidates of one pixel are produced in the reference program's order: raster cells row by
 row, and within a cell the triangles (TL,TR,BL), (TR,BL,BR), (BL,BR,TL), (BR,TL,TR).
-The inside test evaluates exactly the reference's expressions, so pixels on triangle edges
-are decided identically; the barycentric weights use half the absolute cross products
-instead of the reference's Heron formula, which cancels to NaN on some edges.
+Most cells (four corners, inside the image, no sliver triangle, no value jump over the
+limit) take a per-cell path: the pixels of the cell's box are visited once and each is
+tested against the four triangles in that order, the eight distinct edge expressions of
+the four triangles evaluated once per pixel. The other cells take the general per-triangle
+path with the reference's box and skip rules. Both evaluate exactly the reference's edge
+expressions, so pixels on triangle edges are decided identically; the barycentric weights
+use half the absolute cross products instead of the reference's Heron formula, which
+cancels to NaN on some edges.
 
 Pixel state of a band: ``acc`` and ``count`` as in :mod:`._average_kernel` (``acc`` with a
 fourth column, the reference value, when filtering) and ``span`` (int16, one row per
@@ -32,7 +37,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from transpec3d.raster._average_kernel import (
     FIRST_VALUE,
@@ -65,9 +70,29 @@ _SLIVER_RATIO = 1e-12
 # Pixels this far (px) outside the vertices' x or y range are still tested exactly.
 _BOX_MARGIN = 1e-6
 
-# The triangles of a cell with corners (TL, TR, BL, BR) = (0, 1, 2, 3), in the reference's
-# order; a cell with three corners uses the first row on its compacted corners.
-_FULL_CELL_TRIANGLES = np.array([[0, 1, 2], [1, 2, 3], [2, 3, 0], [3, 0, 1]])
+
+
+def band_buffers(band_height, width, raster_filter):
+    """Allocate the pixel state of one band (contents undefined; cleared per band).
+
+    Returns
+    -------
+    tuple of ndarray
+        ``acc`` (P, 3 or 4) float64, ``count`` (P,) int32, ``span`` (P or 0, 6) int16,
+        ``conflict`` (P or 0,) uint8 and ``conflict_tiles`` (tile rows, tile columns)
+        uint8, with ``P = band_height * width``.
+    """
+    pixels = band_height * width
+    filtering = raster_filter != FILTER_NONE
+    tile = 1 << TILE_SHIFT
+    return (
+        np.empty((pixels, N_FILTER_ACC_COLUMNS if filtering else N_AVERAGE_COLUMNS)),
+        np.empty(pixels, dtype=np.int32),
+        np.empty((pixels if filtering else 0, N_SPAN_COLUMNS), dtype=np.int16),
+        np.empty(pixels if filtering else 0, dtype=np.uint8),
+        np.empty(((band_height + tile - 1) // tile, (width + tile - 1) // tile),
+                 dtype=np.uint8),
+    )
 
 
 @njit(cache=True)
@@ -93,6 +118,22 @@ def place_on_raster(raster_x, raster_y, grid):
     return duplicates, first_duplicate
 
 
+@njit(cache=True)
+def cell_row_extents(grid, y):
+    """Smallest and largest image y of the points of each row of cells (inf/-inf: none)."""
+    rows = grid.shape[0] - 1
+    low = np.full(rows, np.inf)
+    high = np.full(rows, -np.inf)
+    for cy in range(rows):
+        for row in range(cy, cy + 2):
+            for cx in range(grid.shape[1]):
+                index = grid[row, cx]
+                if index >= 0:
+                    low[cy] = min(low[cy], y[index])
+                    high[cy] = max(high[cy], y[index])
+    return low, high
+
+
 @njit(cache=True, inline="always")
 def _edge_sign(px, py, ax, ay, bx, by):
     # Literally the reference's orientation expression for (p, a, b), pivot b: the same
@@ -109,44 +150,55 @@ def _clamped_span(low, high, size):
     return first, last
 
 
-@njit(cache=True, parallel=True)
-def project_bands(grid, x, y, v, raster_x, raster_y, jump_limits, raster_filter,
-                  band_height, width, threads, image, counts):
-    """Project the raster cloud into `image` and `counts` (flat ``(H*W,)``, in place).
-
-    Parameters are those of :func:`_rasterise_band`; `band_height` is the number of image
-    rows per band. Worker ``t`` of `threads` takes bands ``t, t + threads, …`` and reuses
-    one band's state for them, so memory stays at a few bands and pages are not faulted
-    in again for every band.
-    """
-    height = image.shape[0] // width
-    cell_row_low, cell_row_high = _cell_row_extents(grid, y)
-    n_bands = (height + band_height - 1) // band_height
-    band_pixels = band_height * width
-    filtering = raster_filter != FILTER_NONE
-    tile = 1 << TILE_SHIFT
-    tile_shape = ((band_height + tile - 1) // tile, (width + tile - 1) // tile)
-    acc_of = np.empty((threads, band_pixels,
-                       N_FILTER_ACC_COLUMNS if filtering else N_AVERAGE_COLUMNS))
-    count_of = np.empty((threads, band_pixels), dtype=np.int32)
-    span_of = np.empty((threads, band_pixels if filtering else 0, N_SPAN_COLUMNS),
-                       dtype=np.int16)
-    conflict_of = np.empty((threads, band_pixels if filtering else 0), dtype=np.uint8)
-    tiles_of = np.empty((threads,) + tile_shape, dtype=np.uint8)
-    for thread in prange(threads):
-        for band in range(thread, n_bands, threads):
-            _project_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high,
-                          height, width, band * band_height, band_height, jump_limits,
-                          raster_filter, acc_of[thread], count_of[thread], span_of[thread],
-                          conflict_of[thread], tiles_of[thread], image, counts)
+@njit(cache=True)
+def _is_sliver(x0, y0, x1, y1, x2, y2, magnitude):
+    twice_area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+    return abs(twice_area) <= _SLIVER_RATIO * magnitude * magnitude
 
 
 @njit(cache=True)
-def _project_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high, height,
-                  width, band_top, band_height, jump_limits, raster_filter, acc_buffer,
-                  count_buffer, span_buffer, conflict_buffer, conflict_tiles, image, counts):
-    """One band: clear the state buffers, rasterise, resolve conflicts, write results."""
-    band_bottom = min(height, band_top + band_height)
+def _candidate(d01, d12, d20, v0, v1, v2):
+    """Candidate of triangle (0, 1, 2) at a pixel with edge signs d01, d12, d20.
+
+    Returns ``(found, value, weight, vertex)``; no candidate outside the triangle or for
+    a degenerate (collinear) one, which has no barycentric weights. The candidate takes
+    the raster index of `vertex` (0, 1 or 2), its heaviest vertex; ties go to the later.
+    """
+    has_negative = (d01 < 0.0) | (d12 < 0.0) | (d20 < 0.0)
+    has_positive = (d01 > 0.0) | (d12 > 0.0) | (d20 > 0.0)
+    if has_negative & has_positive:
+        return False, 0.0, 0.0, 0
+    # Twice the areas of the sub-triangles opposite vertex 0, 1, 2.
+    a0 = abs(d12)
+    a1 = abs(d20)
+    a2 = abs(d01)
+    total = a0 + a1 + a2
+    if total == 0.0:
+        return False, 0.0, 0.0, 0
+    inverse_total = 1.0 / total
+    w0 = a0 * inverse_total
+    w1 = a1 * inverse_total
+    w2 = a2 * inverse_total
+    value = v0 * w0 + v1 * w1 + v2 * w2
+    vertex, weight = 0, w0
+    if w1 >= weight:
+        vertex, weight = 1, w1
+    if w2 >= weight:
+        vertex, weight = 2, w2
+    return True, value, weight, vertex
+
+
+@njit(cache=True, nogil=True)
+def project_band(grid, x, y, v, cell_row_low, cell_row_high, jump_limits, raster_filter,
+                 band_top, band_bottom, acc_buffer, count_buffer, span_buffer,
+                 conflict_buffer, conflict_tiles, image, counts):
+    """Project the raster cloud into image rows ``[band_top, band_bottom)`` in place.
+
+    Clears the state buffers (from :func:`band_buffers`), rasterises, resolves conflicts
+    and writes the band's rows of `image` (H, W) float64 and `counts` (H, W) int32.
+    Parameters are those of :func:`_rasterise_band`.
+    """
+    height, width = image.shape
     pixels = (band_bottom - band_top) * width
     filtering = raster_filter != FILTER_NONE
     acc = acc_buffer[:pixels]
@@ -158,49 +210,31 @@ def _project_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high
     conflict[:] = 0
     conflict_tiles[:] = 0
     # span needs no clearing: a pixel's first candidate initialises it.
-    _rasterise_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high,
-                    height, width, band_top, band_bottom, jump_limits, raster_filter,
-                    False, conflict, conflict_tiles, acc, count, span)
+    _rasterise_band(grid, x, y, v, cell_row_low, cell_row_high, height, width, band_top,
+                    band_bottom, jump_limits, raster_filter, False, conflict,
+                    conflict_tiles, acc, count, span)
     if filtering and _find_conflicts(width, acc, count, span, conflict, conflict_tiles):
-        _rasterise_band(grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high,
-                        height, width, band_top, band_bottom, jump_limits,
-                        raster_filter, True, conflict, conflict_tiles, acc, count, span)
-    first = band_top * width
-    finish_average(acc, count, image[first:first + pixels])
-    counts[first:first + pixels] = count
-
-
-@njit(cache=True)
-def _cell_row_extents(grid, y):
-    """Smallest and largest image y of the points of each row of cells (inf/-inf: none)."""
-    rows = grid.shape[0] - 1
-    low = np.full(rows, np.inf)
-    high = np.full(rows, -np.inf)
-    for cy in range(rows):
-        for row in range(cy, cy + 2):
-            for cx in range(grid.shape[1]):
-                index = grid[row, cx]
-                if index >= 0:
-                    low[cy] = min(low[cy], y[index])
-                    high[cy] = max(high[cy], y[index])
-    return low, high
+        _rasterise_band(grid, x, y, v, cell_row_low, cell_row_high, height, width,
+                        band_top, band_bottom, jump_limits, raster_filter, True, conflict,
+                        conflict_tiles, acc, count, span)
+    finish_average(acc, count, image[band_top:band_bottom].reshape(-1))
+    counts[band_top:band_bottom] = count.reshape(band_bottom - band_top, width)
 
 
 @njit(cache=True)
 def _rasterise_band(
-    grid, x, y, v, raster_x, raster_y, cell_row_low, cell_row_high, height, width,
-    band_top, band_bottom, jump_limits, raster_filter, conflict_pass, conflict,
-    conflict_tiles, acc, count, span,
+    grid, x, y, v, cell_row_low, cell_row_high, height, width, band_top, band_bottom,
+    jump_limits, raster_filter, conflict_pass, conflict, conflict_tiles, acc, count, span,
 ):
     """Rasterise the 2×2 cells of the raster `grid` (point indices, -1 empty) into a band.
 
     Parameters
     ----------
     grid : ndarray (RH, RW) int32
+        Point index at each raster position (relative to the raster's minimum corner,
+        so a point's raster index is its grid column and row).
     x, y, v : ndarray (N,) float64
         Image positions and values of the points.
-    raster_x, raster_y : ndarray (N,) int16
-        Raster indices relative to the grid origin.
     cell_row_low, cell_row_high : ndarray (RH-1,) float64
         Image y extent of each row of cells, to skip rows far from the band.
     height, width : int
@@ -219,8 +253,21 @@ def _rasterise_band(
         Pixel state of the band (see the module docstring), updated in place.
     """
     # Everything is in this one function on purpose: helpers taking arrays cost reference
-    # counting per call, which dominated the run time (millions of candidates).
-    corner = np.empty(4, dtype=np.int64)
+    # counting per call (even inlined), which dominated the run time.
+    #
+    # The present corners of a cell fill slots 0.. in TL, TR, BL, BR order; triangle t of a
+    # full cell is slots (t, t+1, t+2) mod 4, so its edges (a→b, pivot b, as the
+    # reference evaluates them) are forward[t], forward[t+1] and back[t] below.
+    corner_x = np.empty(4)
+    corner_y = np.empty(4)
+    corner_v = np.empty(4)
+    corner_rx = np.empty(4, dtype=np.int64)
+    corner_ry = np.empty(4, dtype=np.int64)
+    forward = np.empty(4)  # edge slot k → k+1
+    back = np.empty(4)  # edge slot k+2 → k
+    # Per triangle to rasterise: pixel box (first x, last x, first y, last y; image rows),
+    # checked only when the cell is not ordinary.
+    triangle_box = np.empty((4, 4), dtype=np.int64)
     for cy in range(grid.shape[0] - 1):
         # Its triangles cover rows floor(low) .. ceil(high); inf / -inf: an empty row.
         if cell_row_high[cy] <= band_top - 1 or cell_row_low[cy] >= band_bottom:
@@ -238,93 +285,115 @@ def _rasterise_band(
                 for dx in range(2):
                     index = grid[cy + dy, cx + dx]
                     if index >= 0:
-                        corner[present] = index
+                        corner_x[present] = x[index]
+                        corner_y[present] = y[index]
+                        corner_v[present] = v[index]
+                        corner_rx[present] = cx + dx
+                        corner_ry[present] = cy + dy
                         present += 1
             if present < 3:
                 continue
+            if present == 3:
+                # Slot 3 only feeds edges of triangles 1-3, which are off: keep it finite.
+                corner_x[3] = corner_x[0]
+                corner_y[3] = corner_y[0]
             if conflict_pass and not _cell_touches_marked_tile(
-                corner, present, x, y, width, band_top, band_bottom, conflict_tiles
+                corner_x, corner_y, present, width, band_top, band_bottom, conflict_tiles
             ):
                 continue
-            # Four corners: both diagonals, four overlapping triangles. Three: one triangle
-            # of the present corners in TL, TR, BL, BR order (the compaction above).
-            for triangle in range(4 if present == 4 else 1):
-                i0 = corner[_FULL_CELL_TRIANGLES[triangle, 0]]
-                i1 = corner[_FULL_CELL_TRIANGLES[triangle, 1]]
-                i2 = corner[_FULL_CELL_TRIANGLES[triangle, 2]]
-                x0, y0, v0 = x[i0], y[i0], v[i0]
-                x1, y1, v1 = x[i1], y[i1], v[i1]
-                x2, y2, v2 = x[i2], y[i2], v[i2]
-                rx0, ry0 = raster_x[i0], raster_y[i0]
-                rx1, ry1 = raster_x[i1], raster_y[i1]
-                rx2, ry2 = raster_x[i2], raster_y[i2]
-                if max(v0, v1, v2) - min(v0, v1, v2) > jump_limits[cy, cx]:
+            triangles_on = 0  # bit t: rasterise triangle t
+            ordinary = present == 4 and _is_ordinary_cell(
+                corner_x, corner_y, corner_v, width, height, jump_limits[cy, cx])
+            if ordinary:
+                # All four triangles on the whole box of the cell: pixels outside a
+                # triangle's own box are outside it (see below).
+                triangles_on = 15
+                first_x = math.ceil(min(corner_x[0], corner_x[1], corner_x[2], corner_x[3])
+                                    - _BOX_MARGIN)
+                last_x = math.floor(max(corner_x[0], corner_x[1], corner_x[2], corner_x[3])
+                                    + _BOX_MARGIN)
+                first_y = math.ceil(min(corner_y[0], corner_y[1], corner_y[2], corner_y[3])
+                                    - _BOX_MARGIN)
+                last_y = math.floor(max(corner_y[0], corner_y[1], corner_y[2], corner_y[3])
+                                    + _BOX_MARGIN)
+            else:
+                # Four corners: both diagonals, four overlapping triangles. Three: one
+                # triangle of the present corners in TL, TR, BL, BR order (the compaction
+                # above). Each with the reference's box and skip rules.
+                first_x, last_x, first_y, last_y = width, -1, height, -1
+                for triangle in range(4 if present == 4 else 1):
+                    k0, k1, k2 = triangle, (triangle + 1) & 3, (triangle + 2) & 3
+                    x0, y0, v0 = corner_x[k0], corner_y[k0], corner_v[k0]
+                    x1, y1, v1 = corner_x[k1], corner_y[k1], corner_v[k1]
+                    x2, y2, v2 = corner_x[k2], corner_y[k2], corner_v[k2]
+                    if max(v0, v1, v2) - min(v0, v1, v2) > jump_limits[cy, cx]:
+                        continue
+                    low_x, high_x = min(x0, x1, x2), max(x0, x1, x2)
+                    low_y, high_y = min(y0, y1, y2), max(y0, y1, y2)
+                    box_first_x, box_last_x = _clamped_span(low_x, high_x, width)
+                    if box_first_x == box_last_x:
+                        continue
+                    box_first_y, box_last_y = _clamped_span(low_y, high_y, height)
+                    if box_first_y == box_last_y:
+                        continue
+                    # Pixels beyond the vertices' x or y range by more than rounding can
+                    # reach are outside; only for slivers rounding may pass the opposite
+                    # orientation's test there: those get the reference's full box.
+                    magnitude = width + height + max(abs(low_x), abs(high_x), abs(low_y),
+                                                     abs(high_y))
+                    if not _is_sliver(x0, y0, x1, y1, x2, y2, magnitude):
+                        box_first_x = max(box_first_x,
+                                          math.ceil(max(low_x - _BOX_MARGIN, -1.0)))
+                        box_last_x = min(box_last_x,
+                                         math.floor(min(high_x + _BOX_MARGIN, width)))
+                        box_first_y = max(box_first_y,
+                                          math.ceil(max(low_y - _BOX_MARGIN, -1.0)))
+                        box_last_y = min(box_last_y,
+                                         math.floor(min(high_y + _BOX_MARGIN, height)))
+                    triangles_on |= 1 << triangle
+                    triangle_box[triangle, 0] = box_first_x
+                    triangle_box[triangle, 1] = box_last_x
+                    triangle_box[triangle, 2] = box_first_y
+                    triangle_box[triangle, 3] = box_last_y
+                    first_x = min(first_x, box_first_x)
+                    last_x = max(last_x, box_last_x)
+                    first_y = min(first_y, box_first_y)
+                    last_y = max(last_y, box_last_y)
+                if triangles_on == 0:
                     continue
-                low_x, high_x = min(x0, x1, x2), max(x0, x1, x2)
-                low_y, high_y = min(y0, y1, y2), max(y0, y1, y2)
-                first_x, last_x = _clamped_span(low_x, high_x, width)
-                if first_x == last_x:
-                    continue
-                first_y, last_y = _clamped_span(low_y, high_y, height)
-                if first_y == last_y:
-                    continue
-                # Each edge sign is monotone along a row (rounding is monotone), so a row's
-                # inside pixels are one run and the scan can stop after it; and pixels
-                # beyond the vertices' x or y range by more than rounding can reach are
-                # outside. Both fail only for slivers, where rounding may also pass the
-                # opposite orientation's test: those get the reference's full box.
-                magnitude = width + height + max(abs(low_x), abs(high_x), abs(low_y),
-                                                 abs(high_y))
-                twice_area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-                single_run = abs(twice_area) > _SLIVER_RATIO * magnitude * magnitude
-                if single_run:
-                    first_x = max(first_x, math.ceil(max(low_x - _BOX_MARGIN, -1.0)))
-                    last_x = min(last_x, math.floor(min(high_x + _BOX_MARGIN, width)))
-                    first_y = max(first_y, math.ceil(max(low_y - _BOX_MARGIN, -1.0)))
-                    last_y = min(last_y, math.floor(min(high_y + _BOX_MARGIN, height)))
-                # The reference's skip rule above uses the whole image; now the band.
-                first_y = max(first_y, band_top) - band_top
-                last_y = min(last_y, band_bottom - 1) - band_top
-                if first_y > last_y or first_x > last_x:
-                    continue
-                for py_int in range(first_y, last_y + 1):
-                    py = float(py_int + band_top)
-                    entered = False
-                    for px_int in range(first_x, last_x + 1):
-                        px = float(px_int)
-                        d01 = _edge_sign(px, py, x0, y0, x1, y1)
-                        d12 = _edge_sign(px, py, x1, y1, x2, y2)
-                        d20 = _edge_sign(px, py, x2, y2, x0, y0)
-                        has_negative = (d01 < 0.0) | (d12 < 0.0) | (d20 < 0.0)
-                        has_positive = (d01 > 0.0) | (d12 > 0.0) | (d20 > 0.0)
-                        if has_negative & has_positive:
-                            if entered and single_run:
-                                break
+            # Pixel by pixel, each tested against the triangles in the reference's order.
+            for py_int in range(max(first_y, band_top), min(last_y, band_bottom - 1) + 1):
+                py = float(py_int)
+                row = (py_int - band_top) * width
+                for px_int in range(first_x, last_x + 1):
+                    pixel = row + px_int
+                    if conflict_pass and conflict[pixel] == 0:
+                        continue
+                    px = float(px_int)
+                    for k in range(4):
+                        k1, k2 = (k + 1) & 3, (k + 2) & 3
+                        forward[k] = _edge_sign(px, py, corner_x[k], corner_y[k],
+                                                corner_x[k1], corner_y[k1])
+                        back[k] = _edge_sign(px, py, corner_x[k2], corner_y[k2],
+                                             corner_x[k], corner_y[k])
+                    for triangle in range(4):
+                        if not (triangles_on >> triangle) & 1:
                             continue
-                        entered = True
-                        pixel = py_int * width + px_int
-                        if conflict_pass and conflict[pixel] == 0:
+                        if not ordinary and (px_int < triangle_box[triangle, 0]
+                                             or px_int > triangle_box[triangle, 1]
+                                             or py_int < triangle_box[triangle, 2]
+                                             or py_int > triangle_box[triangle, 3]):
                             continue
-                        # Twice the areas of the sub-triangles opposite vertex 0, 1, 2.
-                        a0 = abs(d12)
-                        a1 = abs(d20)
-                        a2 = abs(d01)
-                        total = a0 + a1 + a2
-                        if total == 0.0:
-                            # Degenerate (collinear) triangle: no barycentric weights.
+                        k1, k2 = (triangle + 1) & 3, (triangle + 2) & 3
+                        found, value, weight, vertex = _candidate(
+                            forward[triangle], forward[k1], back[triangle],
+                            corner_v[triangle], corner_v[k1], corner_v[k2],
+                        )
+                        if not found:
                             continue
-                        inverse_total = 1.0 / total
-                        w0 = a0 * inverse_total
-                        w1 = a1 * inverse_total
-                        w2 = a2 * inverse_total
-                        value = v0 * w0 + v1 * w1 + v2 * w2
-                        # The candidate takes the raster index of its heaviest vertex;
-                        # ties go to the later vertex.
-                        rx, ry, weight = rx0, ry0, w0
-                        if w1 >= weight:
-                            rx, ry, weight = rx1, ry1, w1
-                        if w2 >= weight:
-                            rx, ry, weight = rx2, ry2, w2
+                        k = (triangle + vertex) & 3
+                        rx = corner_rx[k]
+                        ry = corner_ry[k]
                         if conflict_pass and (
                             abs(rx - span[pixel, REF_RX]) > 1
                             or abs(ry - span[pixel, REF_RY]) > 1
@@ -361,20 +430,46 @@ def _rasterise_band(
 
 
 @njit(cache=True)
-def _cell_touches_marked_tile(corner, present, x, y, width, band_top, band_bottom,
+def _is_ordinary_cell(corner_x, corner_y, corner_v, width, height, jump_limit):
+    """Can a four-corner cell take all four triangles on its whole box?
+
+    Yes when it lies inside the image (no clamping, so no triangle is skipped for a
+    zero-wide box), has no sliver triangle and all its corner values lie within
+    `jump_limit` of each other. Called once per cell, so its reference counting is cheap.
+    """
+    x0, x1, x2, x3 = corner_x[0], corner_x[1], corner_x[2], corner_x[3]
+    y0, y1, y2, y3 = corner_y[0], corner_y[1], corner_y[2], corner_y[3]
+    high_x = max(x0, x1, x2, x3)
+    high_y = max(y0, y1, y2, y3)
+    if not (min(x0, x1, x2, x3) >= 0.0 and high_x <= width - 1.0
+            and min(y0, y1, y2, y3) >= 0.0 and high_y <= height - 1.0):
+        return False
+    if max(corner_v[0], corner_v[1], corner_v[2], corner_v[3]) - min(
+            corner_v[0], corner_v[1], corner_v[2], corner_v[3]) > jump_limit:
+        return False
+    # The cell's magnitude bounds each triangle's, so this sliver test is the stricter.
+    magnitude = width + height + max(high_x, high_y)
+    return not (_is_sliver(x0, y0, x1, y1, x2, y2, magnitude)
+                or _is_sliver(x1, y1, x2, y2, x3, y3, magnitude)
+                or _is_sliver(x2, y2, x3, y3, x0, y0, magnitude)
+                or _is_sliver(x3, y3, x0, y0, x1, y1, magnitude))
+
+
+@njit(cache=True)
+def _cell_touches_marked_tile(corner_x, corner_y, present, width, band_top, band_bottom,
                               conflict_tiles):
     """Does the pixel box of the cell's present corners reach a marked tile of the band?
 
     Called once per cell in the conflict pass only, so its reference counting is cheap
     next to the four triangle setups it saves.
     """
-    low_x = high_x = x[corner[0]]
-    low_y = high_y = y[corner[0]]
+    low_x = high_x = corner_x[0]
+    low_y = high_y = corner_y[0]
     for k in range(1, present):
-        low_x = min(low_x, x[corner[k]])
-        high_x = max(high_x, x[corner[k]])
-        low_y = min(low_y, y[corner[k]])
-        high_y = max(high_y, y[corner[k]])
+        low_x = min(low_x, corner_x[k])
+        high_x = max(high_x, corner_x[k])
+        low_y = min(low_y, corner_y[k])
+        high_y = max(high_y, corner_y[k])
     first_x, last_x = _clamped_span(low_x, high_x, width)
     # Clamped to the band: a cell outside it may answer True, which only costs time.
     first_y, last_y = _clamped_span(low_y - band_top, high_y - band_top,

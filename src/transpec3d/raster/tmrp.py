@@ -28,7 +28,7 @@ RASTER_FILTERS = ("min", "max", "none")
 # raster index, say): the dense grid would not fit in memory.
 _MAX_EMPTY_CELLS_PER_POINT = 64
 _MIN_GRID_LIMIT = 1 << 22
-# The image is rasterised in bands of rows, in parallel (see _tmrp_kernel).
+# The image is rasterised in bands of rows, a few per thread (see _project_bands).
 _BANDS_PER_THREAD = 4
 _MIN_BAND_HEIGHT = 32
 # Raster indices are kept as int16 in the pixel state of a band (12 bytes per pixel).
@@ -106,16 +106,10 @@ def tmrp(
 
     filter_code = {"none": _tmrp_kernel.FILTER_NONE, "min": _tmrp_kernel.FILTER_MIN,
                    "max": _tmrp_kernel.FILTER_MAX}[raster_filter]
-    import numba
-
-    threads = numba.get_num_threads()
     image = np.empty((height, width))
     counts = np.empty((height, width), dtype=np.int32)
-    _tmrp_kernel.project_bands(
-        grid, positions[:, 0].copy(), positions[:, 1].copy(), values, raster_x, raster_y,
-        jump_limits, filter_code, _band_height(height, threads), width, threads,
-        image.reshape(-1), counts.reshape(-1),
-    )
+    _project_bands(grid, positions[:, 0].copy(), positions[:, 1].copy(), values,
+                   jump_limits, filter_code, image, counts)
     if return_counts:
         return image, counts
     return image
@@ -209,9 +203,43 @@ def typical_value_step(values, grid):
     return float(np.median(steps)) if steps.size else float("nan")
 
 
-def _band_height(height, threads):
-    """Rows per band: a few bands per thread, so threads stay busy and bands small."""
-    return max(_MIN_BAND_HEIGHT, -(-height // (_BANDS_PER_THREAD * threads)))
+def _project_bands(grid, x, y, values, jump_limits, filter_code, image, counts):
+    """Run the band kernel over all bands of `image` and `counts`, on several threads.
+
+    Worker ``t`` of ``T`` takes bands ``t, t + T, …`` and reuses one band's state for
+    them, so memory stays at a few bands and pages are not faulted in again per band. The
+    kernel releases the GIL, so plain Python threads run it in parallel.
+    """
+    height, width = image.shape
+    threads = max(1, min(_thread_count(), height // _MIN_BAND_HEIGHT))
+    band_height = max(_MIN_BAND_HEIGHT, -(-height // (_BANDS_PER_THREAD * threads)))
+    n_bands = -(-height // band_height)
+    cell_row_low, cell_row_high = _tmrp_kernel.cell_row_extents(grid, y)
+
+    def run_worker(worker):
+        buffers = _tmrp_kernel.band_buffers(band_height, width, filter_code)
+        for band in range(worker, n_bands, threads):
+            top = band * band_height
+            _tmrp_kernel.project_band(grid, x, y, values, cell_row_low, cell_row_high,
+                                      jump_limits, filter_code, top,
+                                      min(height, top + band_height), *buffers, image,
+                                      counts)
+
+    if threads == 1:
+        run_worker(0)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(threads) as pool:
+        for finished in [pool.submit(run_worker, worker) for worker in range(threads)]:
+            finished.result()
+
+
+def _thread_count():
+    """Threads for the kernel: ``NUMBA_NUM_THREADS`` (default: the usable cores)."""
+    from numba import config
+
+    return config.NUMBA_NUM_THREADS
 
 
 def local_value_steps(values, grid):
