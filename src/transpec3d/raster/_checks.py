@@ -29,6 +29,8 @@ def check_points(positions, values) -> tuple[np.ndarray, np.ndarray]:
             f"values must have shape ({positions.shape[0]},) like the positions, got {values.shape}"
         )
     for name, array in (("positions", positions), ("values", values)):
+        if np.isfinite(array).all():  # the common case, cheaply; details only on failure
+            continue
         bad = ~np.isfinite(array)
         if bad.ndim == 2:
             bad = bad.any(axis=1)

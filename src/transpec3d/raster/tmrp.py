@@ -145,12 +145,15 @@ def place_points_on_raster(raster_index, n_points):
                 f"raster index contains {int(bad.any(axis=1).sum())} non-integer value(s) "
                 f"(first: point {row}, {tuple(index[row].tolist())})"
             )
-    index = index.astype(np.int64)
     if n_points == 0:
         raise TranspecError("raster interpolation needs at least 2 raster columns and 2 rows; "
                             "the cloud is empty")
-    low = index.min(axis=0)
-    raster_width, raster_height = (index.max(axis=0) - low + 1).tolist()
+    # Per column: reductions along axis 0 of an (N, 2) array are several times slower.
+    index_x = index[:, 0].astype(np.int64)
+    index_y = index[:, 1].astype(np.int64)
+    low = (int(index_x.min()), int(index_y.min()))
+    raster_width = int(index_x.max()) - low[0] + 1
+    raster_height = int(index_y.max()) - low[1] + 1
     if raster_width < 2 or raster_height < 2:
         raise TranspecError(
             "raster interpolation needs at least 2 raster columns and 2 rows, got "
@@ -167,12 +170,12 @@ def place_points_on_raster(raster_index, n_points):
             f"raster indices span {raster_width}x{raster_height} cells for only {n_points} "
             "points; is the raster property the right one?"
         )
-    raster_x = (index[:, 0] - low[0]).astype(np.int16)
-    raster_y = (index[:, 1] - low[1]).astype(np.int16)
+    raster_x = (index_x - low[0]).astype(np.int16)
+    raster_y = (index_y - low[1]).astype(np.int16)
     grid = np.full((raster_height, raster_width), -1, dtype=np.int32)
     duplicates, first = _tmrp_kernel.place_on_raster(raster_x, raster_y, grid)
     if duplicates:
-        rx, ry = index[first].tolist()
+        rx, ry = index_x[first], index_y[first]
         raise TranspecError(
             f"{duplicates} point(s) reuse a raster index already taken "
             f"(first: point {first} at raster index {rx}x{ry})"
