@@ -205,15 +205,14 @@ def project_band(grid, x, y, v, cell_row_low, cell_row_high, jump_limits, raster
     count = count_buffer[:pixels]
     span = span_buffer[:pixels]
     conflict = conflict_buffer[:pixels]
-    acc[:] = 0.0
     count[:] = 0
     conflict[:] = 0
     conflict_tiles[:] = 0
-    # span needs no clearing: a pixel's first candidate initialises it.
+    # acc and span need no clearing: a pixel's first candidate initialises them.
     _rasterise_band(grid, x, y, v, cell_row_low, cell_row_high, height, width, band_top,
                     band_bottom, jump_limits, raster_filter, False, conflict,
                     conflict_tiles, acc, count, span)
-    if filtering and _find_conflicts(width, acc, count, span, conflict, conflict_tiles):
+    if filtering and _find_conflicts(width, count, span, conflict, conflict_tiles):
         _rasterise_band(grid, x, y, v, cell_row_low, cell_row_high, height, width,
                         band_top, band_bottom, jump_limits, raster_filter, True, conflict,
                         conflict_tiles, acc, count, span)
@@ -362,6 +361,10 @@ def _rasterise_band(
                 if triangles_on == 0:
                     continue
             # Pixel by pixel, each tested against the triangles in the reference's order.
+            # The corners as scalars: the compiler then keeps them in registers and hoists
+            # the edges' row-constant terms (stores into the state arrays might alias).
+            x0, x1, x2, x3 = corner_x[0], corner_x[1], corner_x[2], corner_x[3]
+            y0, y1, y2, y3 = corner_y[0], corner_y[1], corner_y[2], corner_y[3]
             for py_int in range(max(first_y, band_top), min(last_y, band_bottom - 1) + 1):
                 py = float(py_int)
                 row = (py_int - band_top) * width
@@ -370,12 +373,14 @@ def _rasterise_band(
                     if conflict_pass and conflict[pixel] == 0:
                         continue
                     px = float(px_int)
-                    for k in range(4):
-                        k1, k2 = (k + 1) & 3, (k + 2) & 3
-                        forward[k] = _edge_sign(px, py, corner_x[k], corner_y[k],
-                                                corner_x[k1], corner_y[k1])
-                        back[k] = _edge_sign(px, py, corner_x[k2], corner_y[k2],
-                                             corner_x[k], corner_y[k])
+                    forward[0] = _edge_sign(px, py, x0, y0, x1, y1)
+                    forward[1] = _edge_sign(px, py, x1, y1, x2, y2)
+                    forward[2] = _edge_sign(px, py, x2, y2, x3, y3)
+                    forward[3] = _edge_sign(px, py, x3, y3, x0, y0)
+                    back[0] = _edge_sign(px, py, x2, y2, x0, y0)
+                    back[1] = _edge_sign(px, py, x3, y3, x1, y1)
+                    back[2] = _edge_sign(px, py, x0, y0, x2, y2)
+                    back[3] = _edge_sign(px, py, x1, y1, x3, y3)
                     for triangle in range(4):
                         if not (triangles_on >> triangle) & 1:
                             continue
@@ -400,11 +405,15 @@ def _rasterise_band(
                         ):
                             continue
                         n = count[pixel]
-                        if n == 0:
-                            acc[pixel, FIRST_VALUE] = value
                         count[pixel] = n + 1
-                        acc[pixel, SUM_WEIGHT] += weight
-                        acc[pixel, SUM_WEIGHTED_VALUE] += weight * value
+                        if n == 0:
+                            # The first candidate sets the sums: acc is never cleared.
+                            acc[pixel, FIRST_VALUE] = value
+                            acc[pixel, SUM_WEIGHT] = weight
+                            acc[pixel, SUM_WEIGHTED_VALUE] = weight * value
+                        else:
+                            acc[pixel, SUM_WEIGHT] += weight
+                            acc[pixel, SUM_WEIGHTED_VALUE] += weight * value
                         if conflict_pass or raster_filter == FILTER_NONE:
                             continue
                         if n == 0:
@@ -482,11 +491,11 @@ def _cell_touches_marked_tile(corner_x, corner_y, present, width, band_top, band
 
 
 @njit(cache=True)
-def _find_conflicts(width, acc, count, span, conflict, conflict_tiles):
+def _find_conflicts(width, count, span, conflict, conflict_tiles):
     """Mark pixels holding a candidate more than 1 raster step from their reference.
 
-    Their count and sums are cleared for the conflict pass; each marked pixel's tile is
-    marked too. Returns the number of marked pixels.
+    Their count is cleared for the conflict pass (whose first candidate then resets the
+    sums); each marked pixel's tile is marked too. Returns the number of marked pixels.
     """
     marked = 0
     for pixel in range(count.shape[0]):
@@ -504,6 +513,4 @@ def _find_conflicts(width, acc, count, span, conflict, conflict_tiles):
             conflict[pixel] = 1
             conflict_tiles[(pixel // width) >> TILE_SHIFT, (pixel % width) >> TILE_SHIFT] = 1
             count[pixel] = 0
-            acc[pixel, SUM_WEIGHT] = 0.0
-            acc[pixel, SUM_WEIGHTED_VALUE] = 0.0
     return marked
