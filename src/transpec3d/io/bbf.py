@@ -25,6 +25,7 @@ import struct
 import numpy as np
 
 from transpec3d.errors import InputError
+from transpec3d.io._reading import check_image_payload, read_whole_file
 from transpec3d.io.atomic import atomic_path
 
 __all__ = ["BbfError", "read_bbf", "write_bbf"]
@@ -62,13 +63,7 @@ def read_bbf(path: str | os.PathLike) -> np.ndarray:
         exactly ``W * H * C`` values.
     """
     path = os.fspath(path)
-    try:
-        with open(path, "rb") as file:
-            data = file.read()
-    except FileNotFoundError:
-        raise BbfError(path, "no such file") from None
-    except IsADirectoryError:
-        raise BbfError(path, "is a directory, not a BBF file") from None
+    data = read_whole_file(path, BbfError, "BBF")
     if not data:
         raise BbfError(path, "empty file, expected a BBF header")
     if data[:4] != MAGIC:
@@ -86,12 +81,8 @@ def read_bbf(path: str | os.PathLike) -> np.ndarray:
         raise BbfError(
             path, f"unsupported BBF value type: {channels} {kind} channel(s) of {size} bytes"
         )
-    expected = width * height * channels * size
-    available = len(data) - _HEADER.size
-    if available != expected:
-        problem = "truncated BBF data" if available < expected else "extra bytes after the data"
-        size_text = f"a {width}x{height}x{channels} image needs {expected} bytes"
-        raise BbfError(path, f"{problem}: {size_text}, found {available}")
+    check_image_payload(path, BbfError, "BBF", width, height, channels,
+                        width * height * channels * size, len(data) - _HEADER.size)
     order = "<" if flags & FLAG_LITTLE_ENDIAN else ">"
     dtype = np.dtype(f"{order}{'f' if is_float else 'u'}{size}")
     pixels = np.frombuffer(data, dtype, width * height * channels, _HEADER.size)

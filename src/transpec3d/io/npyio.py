@@ -7,6 +7,7 @@ import os
 import numpy as np
 
 from transpec3d.errors import InputError
+from transpec3d.io._reading import open_errors
 from transpec3d.io.atomic import atomic_path
 
 __all__ = ["read_npy", "write_npy"]
@@ -40,15 +41,12 @@ def read_npy(path: str | os.PathLike) -> np.ndarray:
     """
     path = os.fspath(path)
     try:
-        with open(path, "rb") as file:
+        # open_errors inside: its InputError is no OSError, so the clause below lets it pass.
+        with open_errors(path, InputError, ".npy"), open(path, "rb") as file:
             if file.read(6) != b"\x93NUMPY":
                 raise InputError(path, "not a NumPy .npy file (bad magic bytes)")
             file.seek(0)
             return np.load(file, allow_pickle=False)
-    except FileNotFoundError:
-        raise InputError(path, "no such file") from None
-    except IsADirectoryError:
-        raise InputError(path, "is a directory, not a .npy file") from None
     except (ValueError, EOFError, OSError) as error:
         problem = f"cannot read the .npy array (damaged or truncated?): {error}"
         raise InputError(path, problem) from None

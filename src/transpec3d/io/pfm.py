@@ -13,6 +13,7 @@ import re
 import numpy as np
 
 from transpec3d.errors import InputError
+from transpec3d.io._reading import check_image_payload, read_whole_file
 from transpec3d.io.atomic import atomic_path
 
 __all__ = ["PfmError", "read_pfm", "write_pfm"]
@@ -46,13 +47,7 @@ def read_pfm(path: str | os.PathLike) -> np.ndarray:
         ``W * H * channels`` float32 values.
     """
     path = os.fspath(path)
-    try:
-        with open(path, "rb") as file:
-            data = file.read()
-    except FileNotFoundError:
-        raise PfmError(path, "no such file") from None
-    except IsADirectoryError:
-        raise PfmError(path, "is a directory, not a PFM file") from None
+    data = read_whole_file(path, PfmError, "PFM")
     if not data:
         raise PfmError(path, "empty file, expected a PFM header")
     if data[:2] not in (b"Pf", b"PF"):
@@ -70,12 +65,8 @@ def read_pfm(path: str | os.PathLike) -> np.ndarray:
         problem = "the PFM scale must be a non-zero number (its sign gives the byte order)"
         raise PfmError(path, f"{problem}, got {scale}")
     channels = 3 if magic == b"PF" else 1
-    expected = width * height * channels * 4
-    available = len(data) - match.end()
-    if available != expected:
-        problem = "truncated PFM data" if available < expected else "extra bytes after the data"
-        size_text = f"a {width}x{height}x{channels} image needs {expected} bytes"
-        raise PfmError(path, f"{problem}: {size_text}, found {available}")
+    check_image_payload(path, PfmError, "PFM", width, height, channels,
+                        width * height * channels * 4, len(data) - match.end())
     dtype = np.dtype("<f4" if scale < 0 else ">f4")
     pixels = np.frombuffer(data, dtype, width * height * channels, match.end())
     shape = (height, width, 3) if channels == 3 else (height, width)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from transpec3d.errors import InputError
+from transpec3d.io._reading import open_errors
 from transpec3d.io.atomic import atomic_path
 
 __all__ = ["PlyError", "read_ply", "write_ply"]
@@ -116,7 +117,7 @@ def read_ply(
     if isinstance(properties, str):
         properties = [properties]
     try:
-        with open(path, "rb") as file:
+        with open_errors(path, PlyError, "PLY"), open(path, "rb") as file:
             header = _read_header(path, file)
             target = _find_element(path, header, element)
             names = _select(path, target, properties)
@@ -125,10 +126,6 @@ def read_ply(
                 columns = _read_ascii(path, file.read(), header, target)
             else:
                 columns = _read_binary(path, file, header, target)
-    except FileNotFoundError:
-        raise PlyError(path, "no such file") from None
-    except IsADirectoryError:
-        raise PlyError(path, "is a directory, not a PLY file") from None
     except PermissionError:
         raise PlyError(path, "permission denied") from None
     return {name: columns[name] for name in names}

@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 
 from transpec3d.errors import InputError
+from transpec3d.io._reading import read_whole_file
 from transpec3d.io.atomic import write_bytes_atomic
 
 __all__ = [
@@ -97,7 +98,7 @@ def read_png16(path: str | os.PathLike, scale: float | None = None) -> tuple[np.
         Missing or damaged file, not 16-bit grey + alpha, bad scale chunk, or no scale at all.
     """
     path = os.fspath(path)
-    data = _read_bytes(path)
+    data = read_whole_file(path, PngError, "PNG")
     info = _parse_chunks(path, data)
     if (info.bit_depth, info.colour_type) != (16, _COLOUR_GREY_ALPHA):
         hint = " (a KITTI map? use read_kitti_png)" if info.colour_type == _COLOUR_GREY else ""
@@ -153,7 +154,7 @@ def read_kitti_png(path: str | os.PathLike) -> np.ndarray:
         float64, shape (H, W): grey / 256, NaN where grey is 0.
     """
     path = os.fspath(path)
-    data = _read_bytes(path)
+    data = read_whole_file(path, PngError, "PNG")
     info = _parse_chunks(path, data)
     if (info.bit_depth, info.colour_type) != (16, _COLOUR_GREY):
         raise PngError(
@@ -182,16 +183,6 @@ def _check_scale(scale) -> float:
     if not (np.isfinite(scale) and scale > 0):
         raise ValueError(f"the PNG value scale must be a positive number, got {scale}")
     return scale
-
-
-def _read_bytes(path: str) -> bytes:
-    try:
-        with open(path, "rb") as file:
-            return file.read()
-    except FileNotFoundError:
-        raise PngError(path, "no such file") from None
-    except IsADirectoryError:
-        raise PngError(path, "is a directory, not a PNG file") from None
 
 
 def _chunk(kind: bytes, payload: bytes) -> bytes:

@@ -15,6 +15,7 @@ import numpy as np
 import yaml
 
 from transpec3d.errors import InputError
+from transpec3d.io._reading import open_errors
 from transpec3d.io.atomic import write_text_atomic
 
 __all__ = ["load_yaml", "require", "save_yaml"]
@@ -38,12 +39,8 @@ def load_yaml(path: str | os.PathLike) -> dict:
     """
     path = os.fspath(path)
     try:
-        with open(path, encoding="utf-8") as file:
+        with open_errors(path, InputError, "YAML"), open(path, encoding="utf-8") as file:
             data = yaml.load(file, Loader=_Loader)
-    except FileNotFoundError:
-        raise InputError(path, "no such file") from None
-    except IsADirectoryError:
-        raise InputError(path, "is a directory, not a YAML file") from None
     except UnicodeDecodeError:
         raise InputError(path, "not a UTF-8 text file") from None
     except yaml.MarkedYAMLError as error:
