@@ -78,5 +78,7 @@ def _print_summary(result, scenes, lightings, scale) -> None:
     echo("split: " + " / ".join(f"{name} {100 * share:.0f} %" for name, share in shares.items()))
     echo("seconds per stage: " + ", ".join(f"{name} {seconds:.1f}"
                                                     for name, seconds in result.seconds.items())
-                  + f" (total {sum(result.seconds.values()):.1f})")
+                  + f" (total {sum(result.seconds.values()):.1f}); annotate: "
+                  + ", ".join(f"{name} {seconds:.1f}" for name, seconds in result.annotate_seconds.items()
+                              if name != "wall"))
     echo(f"files: capture {result.capture}, rig {result.rig}, data set {result.dataset}")

@@ -13,6 +13,8 @@
 
 from __future__ import annotations
 
+import concurrent.futures
+import multiprocessing
 import shutil
 import time
 from dataclasses import dataclass, field
@@ -77,6 +79,7 @@ class DemoResult:
     dataset: Path
     scenes: list = field(default_factory=list)
     seconds: dict = field(default_factory=dict)
+    annotate_seconds: dict = field(default_factory=dict)
     calibration: dict = field(default_factory=dict)
     truth: TruthComparison | None = None
     materials: dict = field(default_factory=dict)
@@ -117,11 +120,17 @@ def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: 
     _clear_previous(result.capture, "capture.yaml")
     _clear_previous(result.dataset, "dataset.json")
 
-    clock = time.perf_counter()
-    say(f"simulating {scenes} scenes x {lightings} lightings at scale {scale}")
-    from transpec3d.pipeline.simulate import simulate_capture
-    simulate_capture(result.capture, scenes=scenes, lightings=lightings, seed=seed, scale=scale)
-    result.seconds["simulate"] = time.perf_counter() - clock
+    # On a fresh clone the TMRP kernel is not compiled yet (~25 s): compile it into numba's
+    # cache in another process while the simulator runs.
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=context) as warm_up:
+        compiled = warm_up.submit(_compile_tmrp)
+        clock = time.perf_counter()
+        say(f"simulating {scenes} scenes x {lightings} lightings at scale {scale}")
+        from transpec3d.pipeline.simulate import simulate_capture
+        simulate_capture(result.capture, scenes=scenes, lightings=lightings, seed=seed, scale=scale)
+        result.seconds["simulate"] = time.perf_counter() - clock
+        compiled.result()
 
     clock = time.perf_counter()
     say("calibrating the rig from the calibration scans")
@@ -135,8 +144,10 @@ def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: 
     background = None
     if load_yaml(result.capture / "capture.yaml").get("background") in (None, "none"):
         background = "auto"
-    annotate_capture(result.capture, result.rig, result.dataset, workers=workers,
-                     class_masks=result.capture / "truth" / "scenes", background=background)
+    annotated = annotate_capture(result.capture, result.rig, result.dataset, workers=workers,
+                                 class_masks=result.capture / "truth" / "scenes",
+                                 background=background)
+    result.annotate_seconds = annotated.seconds
     result.seconds["annotate"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
@@ -162,6 +173,15 @@ def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: 
     result.materials = _material_rows(result, per_scene)
     result.seconds["stereo"] = time.perf_counter() - clock
     return result
+
+
+def _compile_tmrp() -> None:
+    """Run TMRP once on a tiny cloud (compiles and caches its kernels)."""
+    from transpec3d.raster.tmrp import tmrp
+
+    rx, ry = np.meshgrid(np.arange(3), np.arange(3))
+    index = np.column_stack([rx.ravel(), ry.ravel()])
+    tmrp(index.astype(float), np.ones(9), index, (4, 4), "max")
 
 
 def _clear_previous(folder: Path, marker: str) -> None:
