@@ -1,25 +1,12 @@
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 
 from transpec3d.cli import main
 from transpec3d.rig.rigfile import load_rig
 
-
-def _synthetic():
-    """tests/rig/synthetic_rig.py, loaded by path (importlib mode has no test packages)."""
-    if "synthetic_rig" not in sys.modules:
-        path = Path(__file__).resolve().parents[1] / "rig" / "synthetic_rig.py"
-        spec = importlib.util.spec_from_file_location("synthetic_rig", path)
-        sys.modules["synthetic_rig"] = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(sys.modules["synthetic_rig"])
-    return sys.modules["synthetic_rig"]
+import synthetic_rig as synthetic
 
 
 def test_calibrate_command_writes_the_rig_and_prints_the_tables(tmp_path, capsys):
-    synthetic = _synthetic()
     capture = tmp_path / "capture"
     rig = synthetic.TrueRig()
     synthetic.write_capture(capture, rig, np.random.default_rng(1), ball_angles=(0, 120, 240),

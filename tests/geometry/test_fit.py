@@ -1,7 +1,3 @@
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -11,19 +7,10 @@ from transpec3d.errors import TranspecError
 from transpec3d.geometry.fit import fit_circle_3d, fit_plane, fit_sphere
 from transpec3d.geometry.transform import rotation_about_axis
 
-
-def _synthetic():
-    """tests/rig/synthetic_rig.py, loaded by path (importlib mode has no test packages)."""
-    if "synthetic_rig" not in sys.modules:
-        path = Path(__file__).resolve().parents[1] / "rig" / "synthetic_rig.py"
-        spec = importlib.util.spec_from_file_location("synthetic_rig", path)
-        sys.modules["synthetic_rig"] = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(sys.modules["synthetic_rig"])
-    return sys.modules["synthetic_rig"]
+import synthetic_rig as synthetic
 
 
 def test_sphere_centre_within_3_um_on_a_noisy_ball_cap():
-    synthetic = _synthetic()
     rng = np.random.default_rng(11)
     centre = np.array([12.0, -8.0, 510.0])
     points = synthetic.cap_scan(centre, 15.0, 5000, rng)
@@ -54,7 +41,6 @@ def test_fixed_radius_fit_and_exact_points():
 
 
 def test_plane_normal_within_0_002_deg_on_a_noisy_face():
-    synthetic = _synthetic()
     rng = np.random.default_rng(5)
     normal = rotation_about_axis([1.0, 0.3, 0.0], 0.5) @ [0.0, 0.0, -1.0]
     u = np.cross(normal, [0.0, 1.0, 0.0])

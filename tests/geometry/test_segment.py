@@ -1,25 +1,12 @@
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 
 from transpec3d.geometry.segment import connected_components, remove_planes, segment_spheres
 from transpec3d.geometry.transform import apply_transform
 
-
-def _synthetic():
-    """tests/rig/synthetic_rig.py, loaded by path (importlib mode has no test packages)."""
-    if "synthetic_rig" not in sys.modules:
-        path = Path(__file__).resolve().parents[1] / "rig" / "synthetic_rig.py"
-        spec = importlib.util.spec_from_file_location("synthetic_rig", path)
-        sys.modules["synthetic_rig"] = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(sys.modules["synthetic_rig"])
-    return sys.modules["synthetic_rig"]
+import synthetic_rig as synthetic
 
 
 def test_four_hemispheres_on_a_plate_before_a_background():
-    synthetic = _synthetic()
     rig = synthetic.TrueRig()
     points = rig.scan_wcs_specimen("gt", np.random.default_rng(4), count=40000)
     result = segment_spheres(points, 20.0, fit_threshold=0.1)

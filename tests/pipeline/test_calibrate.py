@@ -1,7 +1,4 @@
-import importlib.util
 import shutil
-import sys
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -13,15 +10,8 @@ from transpec3d.io.yamlio import load_yaml, save_yaml
 from transpec3d.pipeline.calibrate import calibrate_capture
 from transpec3d.rig.rigfile import load_rig, rig_to_dict
 
-
-def _synthetic():
-    """tests/rig/synthetic_rig.py, loaded by path (importlib mode has no test packages)."""
-    if "synthetic_rig" not in sys.modules:
-        path = Path(__file__).resolve().parents[1] / "rig" / "synthetic_rig.py"
-        spec = importlib.util.spec_from_file_location("synthetic_rig", path)
-        sys.modules["synthetic_rig"] = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(sys.modules["synthetic_rig"])
-    return sys.modules["synthetic_rig"]
+import synthetic_rig as synthetic
+from plain_values import plain
 
 
 CAMERA3 = {"K": [[1800.0, 0.0, 808.0], [0.0, 1800.0, 620.0], [0.0, 0.0, 1.0]],
@@ -31,13 +21,13 @@ CAMERA3 = {"K": [[1800.0, 0.0, 808.0], [0.0, 1800.0, 620.0], [0.0, 0.0, 1.0]],
 
 @pytest.fixture(scope="module")
 def truth():
-    return _synthetic().TrueRig()
+    return synthetic.TrueRig()
 
 
 @pytest.fixture(scope="module")
 def capture(tmp_path_factory, truth):
     root = tmp_path_factory.mktemp("capture")
-    _synthetic().write_capture(root, truth, np.random.default_rng(21))
+    synthetic.write_capture(root, truth, np.random.default_rng(21))
     save_yaml(root / "calibration" / "camera3.yaml", CAMERA3)
     return root
 
@@ -98,17 +88,7 @@ def test_calibrated_parameters_against_truth(calibrated, truth):
 
 def test_written_rig_file_round_trips(calibrated, capture):
     loaded = load_rig(capture / "rig.yaml")
-    assert _plain(rig_to_dict(loaded)) == _plain(rig_to_dict(calibrated.rig))
-
-
-def _plain(value):
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    return value
+    assert plain(rig_to_dict(loaded)) == plain(rig_to_dict(calibrated.rig))
 
 
 def _copy(capture, tmp_path):

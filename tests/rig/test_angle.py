@@ -1,7 +1,3 @@
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -9,15 +5,7 @@ from transpec3d.errors import TranspecError
 from transpec3d.geometry.transform import rotate_vectors
 from transpec3d.rig.angle import prism_faces, rotary_angle_deg, signed_angle_about
 
-
-def _synthetic():
-    """tests/rig/synthetic_rig.py, loaded by path (importlib mode has no test packages)."""
-    if "synthetic_rig" not in sys.modules:
-        path = Path(__file__).resolve().parent / "synthetic_rig.py"
-        spec = importlib.util.spec_from_file_location("synthetic_rig", path)
-        sys.modules["synthetic_rig"] = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(sys.modules["synthetic_rig"])
-    return sys.modules["synthetic_rig"]
+import synthetic_rig as synthetic
 
 
 def test_signed_angle_by_hand():
@@ -31,7 +19,6 @@ def test_signed_angle_by_hand():
 
 
 def test_delta_alpha_from_two_prism_scans_with_a_static_background():
-    synthetic = _synthetic()
     rig = synthetic.TrueRig()
     rng = np.random.default_rng(3)
     before, after = rig.scan_prism(0.0, rng), rig.scan_prism(rig.delta_alpha_deg, rng)

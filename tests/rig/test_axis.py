@@ -1,7 +1,3 @@
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -9,15 +5,7 @@ from transpec3d.errors import TranspecError
 from transpec3d.geometry.transform import apply_transform, rotate_vectors
 from transpec3d.rig.axis import ball_fit, turning_axis
 
-
-def _synthetic():
-    """tests/rig/synthetic_rig.py, loaded by path (importlib mode has no test packages)."""
-    if "synthetic_rig" not in sys.modules:
-        path = Path(__file__).resolve().parent / "synthetic_rig.py"
-        spec = importlib.util.spec_from_file_location("synthetic_rig", path)
-        sys.modules["synthetic_rig"] = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(sys.modules["synthetic_rig"])
-    return sys.modules["synthetic_rig"]
+import synthetic_rig as synthetic
 
 
 def _line_distance(point, direction, other_point):
@@ -26,7 +14,6 @@ def _line_distance(point, direction, other_point):
 
 
 def test_axis_from_18_noisy_ball_scans():
-    synthetic = _synthetic()
     rig = synthetic.TrueRig()
     rng = np.random.default_rng(7)
     balls = [ball_fit(rig.scan_ball(angle, rng), 30.0, fit_threshold=0.1, seed=i)
@@ -63,7 +50,6 @@ def test_sign_follows_the_right_hand_rule_by_hand():
 
 
 def test_no_ball_of_that_size():
-    synthetic = _synthetic()
     points = synthetic.cap_scan([0.0, 0.0, 500.0], 15.0, 2000, np.random.default_rng(0))
     with pytest.raises(TranspecError, match="no ball of diameter 50"):
         ball_fit(points, 50.0, fit_threshold=0.1)

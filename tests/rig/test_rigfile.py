@@ -10,6 +10,8 @@ from transpec3d.rig.model import MonoCamera, ReferenceSensor, Rig, TurningAxis
 from transpec3d.rig.rigfile import load_rig, rig_to_dict, save_rig
 from transpec3d.stereo.calibration import rectify_calibration
 
+from plain_values import plain
+
 
 def _rig() -> Rig:
     K = np.array([[2400.123456789, 0.0, 808.5], [0.0, 2400.987654321, 620.25], [0.0, 0.0, 1.0]])
@@ -40,24 +42,14 @@ def test_rig_file_round_trips_exactly(tmp_path):
     save_rig(path, rig)
     loaded = load_rig(path)
     original, again = rig_to_dict(rig), rig_to_dict(loaded)
-    assert _plain(original) == _plain(again)  # every float bit for bit
+    assert plain(original) == plain(again)  # every float bit for bit
     np.testing.assert_array_equal(loaded.T_gt_to_s(12.5), rig.T_gt_to_s(12.5))
     save_rig(tmp_path / "again.yaml", loaded)
     assert (tmp_path / "again.yaml").read_text() == path.read_text()
 
 
-def _plain(value):
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    return value
-
-
 def _corrupt(tmp_path, edit):
-    data = _plain(rig_to_dict(_rig()))
+    data = plain(rig_to_dict(_rig()))
     edit(data)
     path = tmp_path / "rig.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))

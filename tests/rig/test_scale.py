@@ -1,26 +1,13 @@
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from transpec3d.errors import TranspecError
 from transpec3d.rig.scale import decide_scale, fit_scale_model, fit_sphere_bar
 
-
-def _synthetic():
-    """tests/rig/synthetic_rig.py, loaded by path (importlib mode has no test packages)."""
-    if "synthetic_rig" not in sys.modules:
-        path = Path(__file__).resolve().parent / "synthetic_rig.py"
-        spec = importlib.util.spec_from_file_location("synthetic_rig", path)
-        sys.modules["synthetic_rig"] = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(sys.modules["synthetic_rig"])
-    return sys.modules["synthetic_rig"]
+import synthetic_rig as synthetic
 
 
 def test_scale_factor_from_a_sphere_bar():
-    synthetic = _synthetic()
     rig = synthetic.TrueRig(sensor2_scale=1.0005)
     points = rig.scan_sphere_bar([10.0, 5.0, 470.0], [1.0, 0.1, 0.3], np.random.default_rng(2))
     bar = fit_sphere_bar(points, synthetic.BAR["distance_mm"], synthetic.BAR["diameters_mm"],

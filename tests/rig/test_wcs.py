@@ -1,7 +1,3 @@
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -10,15 +6,7 @@ from transpec3d.geometry.transform import rotation_angle
 from transpec3d.rig.chain import wcs_in_sensor2
 from transpec3d.rig.wcs import fit_wcs
 
-
-def _synthetic():
-    """tests/rig/synthetic_rig.py, loaded by path (importlib mode has no test packages)."""
-    if "synthetic_rig" not in sys.modules:
-        path = Path(__file__).resolve().parent / "synthetic_rig.py"
-        spec = importlib.util.spec_from_file_location("synthetic_rig", path)
-        sys.modules["synthetic_rig"] = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(sys.modules["synthetic_rig"])
-    return sys.modules["synthetic_rig"]
+import synthetic_rig as synthetic
 
 
 def _errors(T_estimate, T_truth):
@@ -28,7 +16,6 @@ def _errors(T_estimate, T_truth):
 
 
 def test_wcs_in_both_sensors():
-    synthetic = _synthetic()
     rig = synthetic.TrueRig()
     rng = np.random.default_rng(9)
     nominal = synthetic.NOMINAL_CENTRES
@@ -47,7 +34,6 @@ def test_wcs_in_both_sensors():
 
 
 def test_hemispheres_not_found():
-    synthetic = _synthetic()
     rig = synthetic.TrueRig()
     points = rig.scan_wcs_specimen("gt", np.random.default_rng(1), count=20000)
     with pytest.raises(TranspecError, match="found 0 of the 4 hemispheres of diameter 30"):

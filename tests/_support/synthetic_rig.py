@@ -4,8 +4,8 @@ A scan casts rays from the sensor's centre (the origin of its frame, z forward) 
 regular grid of normalised image coordinates and keeps the nearest hit on the analytic
 surfaces; hits seen at grazing incidence are dropped (as a real sensor loses them). Noise is
 Gaussian along the viewing ray (σ = 20 µm) and 1 % of the points are outliers moved along
-their ray by 0.5-5 mm. Test modules load this file by its path (pytest's importlib mode
-gives tests no package to import from).
+their ray by 0.5-5 mm. Test modules ``import synthetic_rig`` (``tests/conftest.py`` puts this
+folder on ``sys.path``).
 """
 
 from __future__ import annotations
