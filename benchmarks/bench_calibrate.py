@@ -7,25 +7,15 @@ four hemispheres) into its spheres; and the turning axis through 18 ball centres
 
 from __future__ import annotations
 
-import statistics
-import time
-
 import numpy as np
 
 from transpec3d.geometry.fit import fit_sphere
 from transpec3d.geometry.segment import segment_spheres
 from transpec3d.rig.axis import turning_axis
 
+from _timing import median_seconds
+
 RUNS = 5
-
-
-def median_ms(function, runs: int = RUNS) -> float:
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return 1000 * statistics.median(times)
 
 
 def ball_cap(rng, centre, radius, count):
@@ -57,14 +47,14 @@ def specimen_cloud(rng):
 def main() -> None:
     rng = np.random.default_rng(0)
     cap = ball_cap(rng, np.array([0.0, 0.0, 500.0]), 15.0, 20000)
-    sphere_ms = median_ms(lambda: fit_sphere(cap, ransac_threshold=0.1))
+    sphere_ms = 1000 * median_seconds(lambda: fit_sphere(cap, ransac_threshold=0.1), RUNS)
     print(f"sphere fit, RANSAC, 20k points:         {sphere_ms:8.1f} ms")
     cloud = specimen_cloud(rng)
-    print(f"segment {len(cloud) / 1e3:.0f}k-point specimen cloud:    "
-          f"{median_ms(lambda: segment_spheres(cloud, 20.0, fit_threshold=0.1), 3):8.1f} ms")
+    segment_ms = 1000 * median_seconds(lambda: segment_spheres(cloud, 20.0, fit_threshold=0.1), 3)
+    print(f"segment {len(cloud) / 1e3:.0f}k-point specimen cloud:    {segment_ms:8.1f} ms")
     angles = np.deg2rad(np.arange(0, 360, 20))
     centres = np.column_stack([50 * np.cos(angles), 50 * np.sin(angles), np.zeros(18)])
-    axis_ms = median_ms(lambda: turning_axis(centres))
+    axis_ms = 1000 * median_seconds(lambda: turning_axis(centres), RUNS)
     print(f"turning axis, 18 centres:               {axis_ms:8.1f} ms")
 
 

@@ -11,7 +11,6 @@ temporary folder, then prints the median over several runs of:
 
 from __future__ import annotations
 
-import statistics
 import sys
 import tempfile
 import time
@@ -24,19 +23,12 @@ from transpec3d.dataset.randomdot import write_random_dot_dataset
 from transpec3d.io.pfm import read_pfm, write_pfm
 from transpec3d.pipeline.evaluate import evaluate_dataset
 
+from _timing import median_seconds
+
 N_SCENES = 20
 SIZE = (1680, 1304)
 RUNS = 3
 TARGETS_S = {"sgbm": 120.0, "predictions": 10.0, "full-res predictions": None}
-
-
-def median_s(function, runs: int = RUNS) -> float:
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def write_predictions(root: Path, folder: Path, factor: int) -> None:
@@ -59,10 +51,12 @@ def main() -> int:
         write_predictions(root, Path(tmp) / "predictions_full", 1)
         print(f"built {N_SCENES} scenes at {SIZE[0]}x{SIZE[1]} in {time.perf_counter() - start:.1f} s")
         timings = {
-            "sgbm": median_s(lambda: evaluate_dataset(root, method="sgbm", resolution="half")),
-            "predictions": median_s(lambda: evaluate_dataset(root, predictions=Path(tmp) / "predictions",
-                                                             resolution="half")),
-            "full-res predictions": median_s(lambda: evaluate_dataset(root, predictions=Path(tmp) / "predictions_full")),
+            "sgbm": median_seconds(lambda: evaluate_dataset(root, method="sgbm", resolution="half"),
+                                   RUNS),
+            "predictions": median_seconds(lambda: evaluate_dataset(root, predictions=Path(tmp) / "predictions",
+                                                                   resolution="half"), RUNS),
+            "full-res predictions": median_seconds(
+                lambda: evaluate_dataset(root, predictions=Path(tmp) / "predictions_full"), RUNS),
         }
     failed = False
     for name, seconds in timings.items():

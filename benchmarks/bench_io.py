@@ -7,15 +7,15 @@ Prints the median of several runs for: writing 1e6 PLY vertices (binary), readin
 
 from __future__ import annotations
 
-import statistics
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
 from transpec3d.io.pfm import write_pfm
 from transpec3d.io.ply import read_ply, write_ply
+
+from _timing import median_seconds
 
 RUNS = 7
 
@@ -32,34 +32,25 @@ def cloud(n_x: int, n_y: int) -> dict[str, np.ndarray]:
     }
 
 
-def median_ms(function, runs: int = RUNS) -> float:
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(times)
-
-
 def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         folder = Path(folder)
         million = cloud(1000, 1000)
         big = folder / "million.ply"
         print(f"write_ply 1e6 vertices binary (x,y,z f8, raster i4): "
-              f"{median_ms(lambda: write_ply(big, million)):7.1f} ms median of {RUNS}")
+              f"{1000 * median_seconds(lambda: write_ply(big, million), RUNS):7.1f} ms median of {RUNS}")
         raster = cloud(696, 534)
         path = folder / "raster.ply"
         write_ply(path, raster)
         print(f"read_ply  0.37 Mpx binary cloud ({path.stat().st_size / 1e6:.1f} MB):        "
-              f"{median_ms(lambda: read_ply(path)):7.1f} ms median of {RUNS}")
+              f"{1000 * median_seconds(lambda: read_ply(path), RUNS):7.1f} ms median of {RUNS}")
         write_ply(path, raster, fmt="ascii")
         print(f"read_ply  0.37 Mpx ascii cloud ({path.stat().st_size / 1e6:.1f} MB):         "
-              f"{median_ms(lambda: read_ply(path), 3):7.1f} ms median of 3")
+              f"{1000 * median_seconds(lambda: read_ply(path), 3):7.1f} ms median of 3")
         image = np.random.default_rng(1).uniform(0, 300, (1304, 1680))
         pfm = folder / "out.pfm"
         print(f"write_pfm 1680 x 1304:                                      "
-              f"{median_ms(lambda: write_pfm(pfm, image)):7.1f} ms median of {RUNS}")
+              f"{1000 * median_seconds(lambda: write_pfm(pfm, image), RUNS):7.1f} ms median of {RUNS}")
 
 
 if __name__ == "__main__":

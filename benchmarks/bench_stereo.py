@@ -14,9 +14,7 @@ Usage: ``python benchmarks/bench_stereo.py [--runs N]``.
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
-import time
 
 import numpy as np
 
@@ -25,6 +23,8 @@ from transpec3d.sim.checkerboard import render_checkerboard_views
 from transpec3d.stereo.calibration import rectify_calibration
 from transpec3d.stereo.disparity import points_in_rectified, project_to_rectified
 from transpec3d.stereo.rectify import rectification_maps, rectify_pair
+
+from _timing import median_seconds
 
 TARGETS_S = {"rectify pair": 0.1, "project 0.37 Mpx": 0.2}
 
@@ -35,15 +35,6 @@ def sensor2():
     R = rotation_about_axis(np.array([0.0, 1.0, 0.0]), np.deg2rad(8.0))
     return rectify_calibration(K, D, K, D, R, np.array([-130.0, 0.0, 0.0]), (1616, 1240),
                                (1680, 1304))
-
-
-def median_time(function, runs: int) -> float:
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main() -> int:
@@ -58,11 +49,11 @@ def main() -> int:
                               rng.uniform(450, 550, 696 * 534)])
     pose = make_transform(np.eye(3), np.array([65.0, 0.0, 650.0]))
     results = {
-        "rectification maps": median_time(lambda: rectification_maps(calib), runs),
-        "rectify pair": median_time(lambda: rectify_pair(calib, raw, raw, maps), runs),
-        "project 0.37 Mpx": median_time(
+        "rectification maps": median_seconds(lambda: rectification_maps(calib), runs),
+        "rectify pair": median_seconds(lambda: rectify_pair(calib, raw, raw, maps), runs),
+        "project 0.37 Mpx": median_seconds(
             lambda: project_to_rectified(points_in_rectified(points, calib), calib), runs),
-        "render board pair": median_time(
+        "render board pair": median_seconds(
             lambda: render_checkerboard_views(calib, [pose], (9, 6), 20.0, supersample=2),
             max(1, runs // 2)),
     }
