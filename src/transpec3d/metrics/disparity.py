@@ -221,14 +221,7 @@ class ErrorStats:
         for t, n in zip(BAD_THRESHOLDS, self.n_bad):
             out[bad_name(t)] = _percent(int(n), self.n_scored)
         out["d1"] = _percent(self.n_d1, self.n_scored)
-        cumulative = np.cumsum(self.histogram)
-        for q in QUANTILES:
-            if self.n_scored == 0:
-                out[f"a{q}"] = math.nan
-                continue
-            rank = max(1, math.ceil(q / 100 * self.n_scored))
-            b = int(np.searchsorted(cumulative, rank))
-            out[f"a{q}"] = math.inf if b >= _N_BINS else (b + 1) * HISTOGRAM_BIN
+        out.update(_quantiles(self, _bin_upper_edge))
         return out
 
 
@@ -321,8 +314,12 @@ def _label_stats(e, bins, d_gt, label, n_labels, label_valid, predicted_valid) -
             for m in range(n_labels)]
 
 
-def _exact_quantiles(stats: ErrorStats, e: np.ndarray, bins: np.ndarray, in_region: np.ndarray | None) -> dict:
-    """Exact A50..A99 (inverted CDF): the histogram finds the bin, a partition the value."""
+def _quantiles(stats: ErrorStats, value_at) -> dict[str, float]:
+    """A50..A99 (inverted CDF) located in the histogram; NaN when no pixel was scored.
+
+    ``value_at(rank, b, below)`` gives the `rank`-th smallest error (1-based), which lies in
+    histogram bin `b` above the `below` errors of the lower bins.
+    """
     out = {}
     cumulative = np.cumsum(stats.histogram)
     for q in QUANTILES:
@@ -332,12 +329,26 @@ def _exact_quantiles(stats: ErrorStats, e: np.ndarray, bins: np.ndarray, in_regi
         rank = max(1, math.ceil(q / 100 * stats.n_scored))
         b = int(np.searchsorted(cumulative, rank))
         below = int(cumulative[b - 1]) if b else 0
+        out[f"a{q}"] = value_at(rank, b, below)
+    return out
+
+
+def _bin_upper_edge(rank, b, below) -> float:
+    """A quantile to within its histogram bin: the bin's upper edge (px), inf for overflow."""
+    return math.inf if b >= _N_BINS else (b + 1) * HISTOGRAM_BIN
+
+
+def _exact_quantiles(stats: ErrorStats, e: np.ndarray, bins: np.ndarray, in_region: np.ndarray | None) -> dict:
+    """Exact A50..A99 (inverted CDF): the histogram finds the bin, a partition the value."""
+
+    def value_at(rank, b, below):
         in_bin = bins == b
         if in_region is not None:
             in_bin &= in_region
         candidates = e[in_bin]
-        out[f"a{q}"] = float(np.partition(candidates, rank - below - 1)[rank - below - 1])
-    return out
+        return float(np.partition(candidates, rank - below - 1)[rank - below - 1])
+
+    return _quantiles(stats, value_at)
 
 
 def score_disparity(gt: np.ndarray, pred: np.ndarray, missing: str = "bad",
