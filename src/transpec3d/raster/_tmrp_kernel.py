@@ -18,14 +18,14 @@ filter is resolved on the fly:
 
 Candidates of one pixel are produced in the reference program's order: raster cells row by
 row, and within a cell the triangles (TL,TR,BL), (TR,BL,BR), (BL,BR,TL), (BR,TL,TR).
-Most cells (four corners, inside the image, no sliver triangle, no value jump over the
-limit) take a per-cell path: the pixels of the cell's box are visited once and each is
-tested against the four triangles in that order, the eight distinct edge expressions of
-the four triangles evaluated once per pixel. The other cells take the general per-triangle
-path with the reference's box and skip rules. Both evaluate exactly the reference's edge
-expressions, so pixels on triangle edges are decided identically; the barycentric weights
-use half the absolute cross products instead of the reference's Heron formula, which
-cancels to NaN on some edges.
+Rasterisation is per cell: each pixel of the cell's box is visited once and tested against
+the cell's triangles in that order, the eight distinct edge expressions of the four
+triangles evaluated once per pixel. An ordinary cell (four corners, inside the image, no
+sliver triangle, no value jump over the limit) tests all four triangles on its whole box;
+for the others each triangle keeps the reference's own box and skip rules. The edge
+expressions are exactly the reference's, so pixels on triangle edges are decided
+identically; the barycentric weights use half the absolute cross products instead of the
+reference's Heron formula, which cancels to NaN on some edges.
 
 Pixel state of a band: ``acc`` and ``count`` as in :mod:`._average_kernel` (``acc`` with a
 fourth column, the reference value, when filtering) and ``span`` (int16, one row per
@@ -220,7 +220,12 @@ def project_band(grid, x, y, v, cell_row_low, cell_row_high, jump_limits, raster
     counts[band_top:band_bottom] = count.reshape(band_bottom - band_top, width)
 
 
-@njit(cache=True)
+# fastmath without "contract" or "reassoc", so every expression rounds as written (the
+# edge decisions must match the reference bit for bit): "nnan" holds because inputs are
+# finite and weights are only divided by a non-zero total (±inf only appears in
+# comparisons, which "nnan" leaves intact), and signed zeros make no difference to the
+# edge tests or the averages. About 10 % faster.
+@njit(cache=True, fastmath={"nnan", "nsz"})
 def _rasterise_band(
     grid, x, y, v, cell_row_low, cell_row_high, height, width, band_top, band_bottom,
     jump_limits, raster_filter, conflict_pass, conflict, conflict_tiles, acc, count, span,

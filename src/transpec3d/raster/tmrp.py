@@ -91,9 +91,9 @@ def tmrp(
 
     Notes
     -----
-    The kernel runs on numba's threads (``NUMBA_NUM_THREADS``), one band of image rows at
-    a time each. Its first call ever compiles it (tens of seconds); the machine code is
-    cached beside the module afterwards.
+    The image is rasterised in bands of rows on ``NUMBA_NUM_THREADS`` Python threads (by
+    default one per core; the numba kernel releases the GIL). The kernel's first call ever
+    compiles it (about 20 s); the machine code is cached beside the module afterwards.
     """
     height, width = check_shape(shape)
     positions, values = check_points(positions, values)
