@@ -215,20 +215,32 @@ def fit_sphere(points: np.ndarray, *, radius: float | None = None,
                        candidates)
 
 
-def _sphere_algebraic(points: np.ndarray):
-    """Linear fit of ``|p|² = 2 c·p + (r² - |c|²)`` on centred points; None if degenerate."""
-    mean = points.mean(axis=0)
-    local = points - mean
+def _kasa(local: np.ndarray):
+    """Linear (Kåsa) fit of ``|p|² = 2 c·p + (r² - |c|²)`` to centred (N, D) points.
+
+    Returns the centre (D,) in the points' frame and the radius, or None if degenerate.
+    """
+    dimension = local.shape[1]
     design = np.column_stack([2.0 * local, np.ones(len(local))])
     solution, _, rank, _ = np.linalg.lstsq(design, np.einsum("ij,ij->i", local, local),
                                            rcond=None)
-    if rank < 4:
+    if rank < dimension + 1:
         return None
-    centre = solution[:3]
-    squared_radius = solution[3] + centre @ centre
+    centre = solution[:dimension]
+    squared_radius = solution[dimension] + centre @ centre
     if not squared_radius > 0:
         return None
-    return centre + mean, float(np.sqrt(squared_radius))
+    return centre, float(np.sqrt(squared_radius))
+
+
+def _sphere_algebraic(points: np.ndarray):
+    """The linear (Kåsa) sphere on centred points; None if degenerate."""
+    mean = points.mean(axis=0)
+    fit = _kasa(points - mean)
+    if fit is None:
+        return None
+    centre, radius = fit
+    return centre + mean, radius
 
 
 def _sphere_geometric(points: np.ndarray, fixed_radius: float | None):
@@ -326,17 +338,11 @@ def _circle_algebraic(points: np.ndarray):
         return None
     normal, centroid = plane
     basis = _plane_basis(normal)
-    local = (points - centroid) @ basis.T
-    design = np.column_stack([2.0 * local, np.ones(len(local))])
-    solution, _, rank, _ = np.linalg.lstsq(design, np.einsum("ij,ij->i", local, local),
-                                           rcond=None)
-    if rank < 3:
+    fit = _kasa((points - centroid) @ basis.T)
+    if fit is None:
         return None
-    centre2 = solution[:2]
-    squared_radius = solution[2] + centre2 @ centre2
-    if not squared_radius > 0:
-        return None
-    return centroid + centre2 @ basis, normal, float(np.sqrt(squared_radius))
+    centre2, radius = fit
+    return centroid + centre2 @ basis, normal, radius
 
 
 def _circle_candidates(samples: np.ndarray, points: np.ndarray):
