@@ -4,13 +4,14 @@ Scenes that share an object must go to the same split, or a method could be trai
 tested on the same physical object. The units of assignment are therefore the connected
 components of the object–scene graph ("groups"); a scene without objects is a group of its
 own. Each group belongs to the stratum of its scenes' category ``(top, sub)`` (the most
-common one when its scenes disagree). Within each stratum, groups are assigned largest first
-(ties in a seeded random order) to the split with the largest deficit, in scenes: its target
-share of the stratum minus what it holds there (weighted by ``1 - 1/groups`` of the stratum,
-so that a stratum of one group, which cannot be split, does not pull toward ``train``), plus
-its share of all scenes assigned so far (this group included) minus what it holds overall.
-The second term keeps many small strata from all landing in ``train``; ties go to the
-split furthest below its overall target relative to that target.
+common one when its scenes disagree). Groups are assigned largest first over all strata
+(ties in a seeded random order), each to the split with the largest deficit, in scenes:
+its target share of the group's stratum minus what it holds there (weighted by
+``1 - 1/groups`` of the stratum, so that a stratum of one group, which cannot be split, does
+not pull toward ``train``), plus its share of all scenes assigned so far (this group
+included) minus what it holds overall. The second term keeps many small strata from all
+landing in ``train``; ties go to the split furthest below its overall target relative to
+that target.
 """
 
 from __future__ import annotations
@@ -137,32 +138,35 @@ def assign_splits(scenes: list[dict], ratios=DEFAULT_RATIOS, seed: int = 0) -> S
     rng = np.random.default_rng(seed)
     tie_order = {tuple(group): rank for rank, group in
                  enumerate(groups[i] for i in rng.permutation(len(groups)))}
-    strata: dict[str, list[list[str]]] = {}
+    stratum_of: dict[tuple, str] = {}
     for group in groups:
         votes = Counter(category_of[scene_id] for scene_id in group)
-        stratum = min(votes, key=lambda key: (-votes[key], key))
-        strata.setdefault(stratum, []).append(group)
+        stratum_of[tuple(group)] = min(votes, key=lambda key: (-votes[key], key))
+    stratum_size = Counter()
+    stratum_groups = Counter()
+    for group, stratum in stratum_of.items():
+        stratum_size[stratum] += len(group)
+        stratum_groups[stratum] += 1
 
     total = len(scenes)
+    target = np.asarray(ratios)
     overall = np.zeros(3)  # scenes per split so far
+    counts = {stratum: np.zeros(3) for stratum in stratum_size}
     assigned: dict[str, int] = {}
-    for stratum in sorted(strata):
-        stratum_groups = sorted(strata[stratum], key=lambda g: (-len(g), tie_order[tuple(g)]))
-        stratum_size = sum(len(g) for g in stratum_groups)
+    for group in sorted(groups, key=lambda g: (-len(g), tie_order[tuple(g)])):
+        stratum = stratum_of[tuple(group)]
         # a stratum of one group cannot be split: only the global balance decides there
-        weight = 1.0 - 1.0 / len(stratum_groups)
-        counts = np.zeros(3)
-        for group in stratum_groups:
-            deficit = np.asarray(ratios) * stratum_size - counts
-            global_deficit = np.asarray(ratios) * (overall.sum() + len(group)) - overall
-            choice = max(range(3), key=lambda s: (ratios[s] > 0,
-                                                  round(weight * deficit[s] + global_deficit[s], 9),
-                                                  round(global_deficit[s] / max(ratios[s], 1e-12), 9),
-                                                  -s))
-            counts[choice] += len(group)
-            overall[choice] += len(group)
-            for scene_id in group:
-                assigned[scene_id] = choice
+        weight = 1.0 - 1.0 / stratum_groups[stratum]
+        deficit = target * stratum_size[stratum] - counts[stratum]
+        global_deficit = target * (overall.sum() + len(group)) - overall
+        choice = max(range(3), key=lambda s: (ratios[s] > 0,
+                                              round(weight * deficit[s] + global_deficit[s], 9),
+                                              round(global_deficit[s] / max(ratios[s], 1e-12), 9),
+                                              -s))
+        counts[stratum][choice] += len(group)
+        overall[choice] += len(group)
+        for scene_id in group:
+            assigned[scene_id] = choice
 
     splits = {name: sorted(i for i, s in assigned.items() if s == k)
               for k, name in enumerate(SPLIT_NAMES)}
