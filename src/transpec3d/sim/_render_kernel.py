@@ -127,18 +127,22 @@ def _transmittance_towards(px, py, pz, lx, ly, lz, distance, kind, to_local, par
 
 
 @njit(cache=True)
+def _towards_emitter(emitters, light, px, py, pz):
+    """Unit direction from point p to emitter `light`, and its distance (mm)."""
+    lx = emitters[light, 0] - px
+    ly = emitters[light, 1] - py
+    lz = emitters[light, 2] - pz
+    distance = math.sqrt(lx * lx + ly * ly + lz * lz)
+    return lx / distance, ly / distance, lz / distance, distance
+
+
+@njit(cache=True)
 def _shade_diffuse(out, pixel, weight, px, py, pz, nx, ny, nz, emitters, power, ambient,
                    kind, to_local, params, prim_material, code, ior):
     """Add a Lambertian vertex of reflectance `weight` (normal facing the viewer) for every
     lighting: ambient plus the emitter's irradiance where it is visible."""
     for light in range(emitters.shape[0]):
-        lx = emitters[light, 0] - px
-        ly = emitters[light, 1] - py
-        lz = emitters[light, 2] - pz
-        distance = math.sqrt(lx * lx + ly * ly + lz * lz)
-        lx /= distance
-        ly /= distance
-        lz /= distance
+        lx, ly, lz, distance = _towards_emitter(emitters, light, px, py, pz)
         value = ambient
         cos = lambert(nx, ny, nz, lx, ly, lz)
         if cos > 0.0:
@@ -154,13 +158,7 @@ def _shade_highlight(out, pixel, weight, shininess, px, py, pz, nx, ny, nz, vx, 
     """Add the Blinn-Phong highlight of each emitter on a glossy vertex (normal facing the
     viewer `v`), scaled by the surface's reflectance `weight`."""
     for light in range(emitters.shape[0]):
-        lx = emitters[light, 0] - px
-        ly = emitters[light, 1] - py
-        lz = emitters[light, 2] - pz
-        distance = math.sqrt(lx * lx + ly * ly + lz * lz)
-        lx /= distance
-        ly /= distance
-        lz /= distance
+        lx, ly, lz, distance = _towards_emitter(emitters, light, px, py, pz)
         value = weight * power[light] / (distance * distance) * blinn_phong(
             nx, ny, nz, vx, vy, vz, lx, ly, lz, shininess)
         if value > HIGHLIGHT_CUTOFF:
