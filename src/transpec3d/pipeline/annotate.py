@@ -337,6 +337,7 @@ def _run(task: _SceneTask, jobs: list, workers):
         for job in jobs:
             yield task(job)
         return
+    compile_kernels()  # once here, so that the workers load them from numba's cache
     # Not fork: forking a process whose numba kernels already started OpenMP threads (TMRP,
     # the simulator) is unsafe and aborts the child. A fork server is a fresh process that
     # imports this module once; the workers fork from it.
@@ -352,6 +353,19 @@ def _run(task: _SceneTask, jobs: list, workers):
             for future in futures:
                 future.cancel()
             raise
+
+
+def compile_kernels() -> None:
+    """Run TMRP once on a tiny cloud, which compiles its kernels into numba's cache.
+
+    Without this, on a fresh installation every worker process would compile them itself
+    (tens of seconds each, in parallel).
+    """
+    from transpec3d.raster.tmrp import tmrp
+
+    rx, ry = np.meshgrid(np.arange(3), np.arange(3))
+    index = np.column_stack([rx.ravel(), ry.ravel()])
+    tmrp(index.astype(float), np.ones(9), index, (4, 4), "max")
 
 
 def _move_into_place(partial: Path, target: Path) -> None:

@@ -124,7 +124,8 @@ def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: 
     # cache in another process while the simulator runs.
     context = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(1, mp_context=context) as warm_up:
-        compiled = warm_up.submit(_compile_tmrp)
+        from transpec3d.pipeline.annotate import compile_kernels
+        compiled = warm_up.submit(compile_kernels)
         clock = time.perf_counter()
         say(f"simulating {scenes} scenes x {lightings} lightings at scale {scale}")
         from transpec3d.pipeline.simulate import simulate_capture
@@ -173,15 +174,6 @@ def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: 
     result.materials = _material_rows(result, per_scene)
     result.seconds["stereo"] = time.perf_counter() - clock
     return result
-
-
-def _compile_tmrp() -> None:
-    """Run TMRP once on a tiny cloud (compiles and caches its kernels)."""
-    from transpec3d.raster.tmrp import tmrp
-
-    rx, ry = np.meshgrid(np.arange(3), np.arange(3))
-    index = np.column_stack([rx.ravel(), ry.ravel()])
-    tmrp(index.astype(float), np.ones(9), index, (4, 4), "max")
 
 
 def _clear_previous(folder: Path, marker: str) -> None:
