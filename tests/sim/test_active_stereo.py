@@ -40,6 +40,14 @@ def first_instance_along(packed, rig, points_s):
     return cast_rays(packed, origin, points - origin).instance
 
 
+def one_object_cloud(scene_object, rig, config):
+    """The packed scene and cloud of one object before the background: the points in wcs
+    (N, 3) and which of them lie where the left camera sees the object first."""
+    packed, points_s = cloud_of([scene_object], rig, config)
+    points = apply_transform(invert_transform(rig.T_wcs_to_s), points_s)
+    return packed, points, first_instance_along(packed, rig, points_s) == 1
+
+
 def grid_silhouette(packed, rig, instance):
     """Number of cloud grid rays whose first hit is `instance`."""
     calib = rig.sensor2
@@ -58,9 +66,7 @@ def test_background_and_diffuse_sphere_are_measured_to_the_noise(rig, config):
     centre = volume_centre_wcs(config)
     ball = S.SceneObject("ball", "ball", S.Material("clay", "diffuse"),
                          (S.sphere(25.0, centre),))
-    packed, points_s = cloud_of([ball], rig, config)
-    points = apply_transform(invert_transform(rig.T_wcs_to_s), points_s)
-    on_ball = first_instance_along(packed, rig, points_s) == 1
+    packed, points, on_ball = one_object_cloud(ball, rig, config)
     radial = np.linalg.norm(points[on_ball] - centre, axis=1) - 25.0
     assert np.sqrt(np.mean(radial**2)) < 2 * NOISE_SIGMA_MM
     bg_point, bg_normal = background_plane_wcs(config)
@@ -74,9 +80,7 @@ def test_glass_gives_few_points_and_none_on_its_surface(rig, config):
     centre = volume_centre_wcs(config)
     glass = S.SceneObject("glass", "ball", S.Material("glass", "transparent"),
                           (S.sphere(25.0, centre),))
-    packed, points_s = cloud_of([glass], rig, config)
-    points = apply_transform(invert_transform(rig.T_wcs_to_s), points_s)
-    behind_glass = first_instance_along(packed, rig, points_s) == 1
+    packed, points, behind_glass = one_object_cloud(glass, rig, config)
     assert 0 < behind_glass.sum() < 0.5 * grid_silhouette(packed, rig, 1)
     distance_to_surface = np.abs(np.linalg.norm(points[behind_glass] - centre, axis=1) - 25.0)
     assert np.all(distance_to_surface > 1.0)
@@ -94,9 +98,7 @@ def test_mirror_gives_only_phantom_points_behind_it(rig, config):
     normal = 0.5 * facing + np.sqrt(0.75) * tilt / np.linalg.norm(tilt)
     mirror = S.SceneObject("mirror", "mirror", S.Material("mirror", "specular", albedo=0.9),
                            (S.plane_through(centre, normal, half_size=(30.0, 30.0)),))
-    packed, points_s = cloud_of([mirror], rig, config)
-    points = apply_transform(invert_transform(rig.T_wcs_to_s), points_s)
-    in_mirror = first_instance_along(packed, rig, points_s) == 1
+    packed, points, in_mirror = one_object_cloud(mirror, rig, config)
     unit_normal = normal / np.linalg.norm(normal)
     assert 0 < in_mirror.sum() < 0.1 * grid_silhouette(packed, rig, 1)
     assert np.all((points[in_mirror] - centre) @ unit_normal < -1.0)
