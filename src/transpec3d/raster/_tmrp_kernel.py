@@ -13,8 +13,8 @@ filter is resolved on the fly:
 2. :func:`_find_conflicts` marks the pixels where some candidate lies more than 1 raster
    step from the reference (foreground and background meet there; typically a few
    percent of the pixels) and clears their sums.
-3. A second pass (``conflict_pass=True``) re-rasterises only the cells touching a marked
-   8×8 tile and accumulates, in marked pixels, the candidates within ±1 of the reference.
+3. A second pass (``conflict_pass=True``) re-rasterises only the cells whose box reaches
+   a marked 8×8 tile and accumulates, in marked pixels, the candidates within ±1 of the reference.
 
 Candidates of one pixel are produced in the reference program's order: raster cells row by
 row, and within a cell the triangles (TL,TR,BL), (TR,BL,BR), (BL,BR,TL), (BR,TL,TR).
@@ -301,25 +301,27 @@ def _rasterise_band(
                 # Slot 3 only feeds edges of triangles 1-3, which are off: keep it finite.
                 corner_x[3] = corner_x[0]
                 corner_y[3] = corner_y[0]
-            if conflict_pass and not _cell_touches_marked_tile(
-                corner_x, corner_y, present, width, band_top, band_bottom, conflict_tiles
-            ):
-                continue
+            # The corners as scalars: the compiler then keeps them in registers and hoists
+            # the edges' row-constant terms (stores into the state arrays might alias).
+            x0, x1, x2, x3 = corner_x[0], corner_x[1], corner_x[2], corner_x[3]
+            y0, y1, y2, y3 = corner_y[0], corner_y[1], corner_y[2], corner_y[3]
+            cell_low_x, cell_high_x = min(x0, x1, x2, x3), max(x0, x1, x2, x3)
+            cell_low_y, cell_high_y = min(y0, y1, y2, y3), max(y0, y1, y2, y3)
             triangles_on = 0  # bit t: rasterise triangle t
             ordinary = present == 4 and _is_ordinary_cell(
-                corner_x, corner_y, corner_v, width, height, jump_limits[cy, cx])
+                x0, y0, x1, y1, x2, y2, x3, y3, cell_low_x, cell_high_x, cell_low_y,
+                cell_high_y, width, height,
+                max(corner_v[0], corner_v[1], corner_v[2], corner_v[3])
+                - min(corner_v[0], corner_v[1], corner_v[2], corner_v[3]) <= jump_limits[cy, cx],
+            )
             if ordinary:
                 # All four triangles on the whole box of the cell: pixels outside a
                 # triangle's own box are outside it (see below).
                 triangles_on = 15
-                first_x = math.ceil(min(corner_x[0], corner_x[1], corner_x[2], corner_x[3])
-                                    - _BOX_MARGIN)
-                last_x = math.floor(max(corner_x[0], corner_x[1], corner_x[2], corner_x[3])
-                                    + _BOX_MARGIN)
-                first_y = math.ceil(min(corner_y[0], corner_y[1], corner_y[2], corner_y[3])
-                                    - _BOX_MARGIN)
-                last_y = math.floor(max(corner_y[0], corner_y[1], corner_y[2], corner_y[3])
-                                    + _BOX_MARGIN)
+                first_x = math.ceil(cell_low_x - _BOX_MARGIN)
+                last_x = math.floor(cell_high_x + _BOX_MARGIN)
+                first_y = math.ceil(cell_low_y - _BOX_MARGIN)
+                last_y = math.floor(cell_high_y + _BOX_MARGIN)
             else:
                 # Four corners: both diagonals, four overlapping triangles. Three: one
                 # triangle of the present corners in TL, TR, BL, BR order (the compaction
@@ -327,13 +329,13 @@ def _rasterise_band(
                 first_x, last_x, first_y, last_y = width, -1, height, -1
                 for triangle in range(4 if present == 4 else 1):
                     k0, k1, k2 = triangle, (triangle + 1) & 3, (triangle + 2) & 3
-                    x0, y0, v0 = corner_x[k0], corner_y[k0], corner_v[k0]
-                    x1, y1, v1 = corner_x[k1], corner_y[k1], corner_v[k1]
-                    x2, y2, v2 = corner_x[k2], corner_y[k2], corner_v[k2]
-                    if max(v0, v1, v2) - min(v0, v1, v2) > jump_limits[cy, cx]:
+                    tx0, ty0, tv0 = corner_x[k0], corner_y[k0], corner_v[k0]
+                    tx1, ty1, tv1 = corner_x[k1], corner_y[k1], corner_v[k1]
+                    tx2, ty2, tv2 = corner_x[k2], corner_y[k2], corner_v[k2]
+                    if max(tv0, tv1, tv2) - min(tv0, tv1, tv2) > jump_limits[cy, cx]:
                         continue
-                    low_x, high_x = min(x0, x1, x2), max(x0, x1, x2)
-                    low_y, high_y = min(y0, y1, y2), max(y0, y1, y2)
+                    low_x, high_x = min(tx0, tx1, tx2), max(tx0, tx1, tx2)
+                    low_y, high_y = min(ty0, ty1, ty2), max(ty0, ty1, ty2)
                     box_first_x, box_last_x = _clamped_span(low_x, high_x, width)
                     if box_first_x == box_last_x:
                         continue
@@ -345,7 +347,7 @@ def _rasterise_band(
                     # orientation's test there: those get the reference's full box.
                     magnitude = width + height + max(abs(low_x), abs(high_x), abs(low_y),
                                                      abs(high_y))
-                    if not _is_sliver(x0, y0, x1, y1, x2, y2, magnitude):
+                    if not _is_sliver(tx0, ty0, tx1, ty1, tx2, ty2, magnitude):
                         box_first_x = max(box_first_x,
                                           math.ceil(max(low_x - _BOX_MARGIN, -1.0)))
                         box_last_x = min(box_last_x,
@@ -365,12 +367,21 @@ def _rasterise_band(
                     last_y = max(last_y, box_last_y)
                 if triangles_on == 0:
                     continue
+            first_y = max(first_y, band_top)
+            last_y = min(last_y, band_bottom - 1)
+            if first_y > last_y:
+                continue
+            if conflict_pass:
+                # Only cells whose box reaches a marked tile of the band matter.
+                touches = False
+                for tile_y in range((first_y - band_top) >> TILE_SHIFT,
+                                    ((last_y - band_top) >> TILE_SHIFT) + 1):
+                    for tile_x in range(first_x >> TILE_SHIFT, (last_x >> TILE_SHIFT) + 1):
+                        touches |= conflict_tiles[tile_y, tile_x] != 0
+                if not touches:
+                    continue
             # Pixel by pixel, each tested against the triangles in the reference's order.
-            # The corners as scalars: the compiler then keeps them in registers and hoists
-            # the edges' row-constant terms (stores into the state arrays might alias).
-            x0, x1, x2, x3 = corner_x[0], corner_x[1], corner_x[2], corner_x[3]
-            y0, y1, y2, y3 = corner_y[0], corner_y[1], corner_y[2], corner_y[3]
-            for py_int in range(max(first_y, band_top), min(last_y, band_bottom - 1) + 1):
+            for py_int in range(first_y, last_y + 1):
                 py = float(py_int)
                 row = (py_int - band_top) * width
                 for px_int in range(first_x, last_x + 1):
@@ -444,22 +455,16 @@ def _rasterise_band(
 
 
 @njit(cache=True)
-def _is_ordinary_cell(corner_x, corner_y, corner_v, width, height, jump_limit):
-    """Can a four-corner cell take all four triangles on its whole box?
+def _is_ordinary_cell(x0, y0, x1, y1, x2, y2, x3, y3, low_x, high_x, low_y, high_y, width,
+                      height, values_within_jump_limit):
+    """Can a four-corner cell (TL, TR, BL, BR) take all four triangles on its whole box?
 
     Yes when it lies inside the image (no clamping, so no triangle is skipped for a
-    zero-wide box), has no sliver triangle and all its corner values lie within
-    `jump_limit` of each other. Called once per cell, so its reference counting is cheap.
+    zero-wide box), has no sliver triangle and its corner values lie within the jump limit.
+    Scalar arguments only: arrays would cost reference counting per cell.
     """
-    x0, x1, x2, x3 = corner_x[0], corner_x[1], corner_x[2], corner_x[3]
-    y0, y1, y2, y3 = corner_y[0], corner_y[1], corner_y[2], corner_y[3]
-    high_x = max(x0, x1, x2, x3)
-    high_y = max(y0, y1, y2, y3)
-    if not (min(x0, x1, x2, x3) >= 0.0 and high_x <= width - 1.0
-            and min(y0, y1, y2, y3) >= 0.0 and high_y <= height - 1.0):
-        return False
-    if max(corner_v[0], corner_v[1], corner_v[2], corner_v[3]) - min(
-            corner_v[0], corner_v[1], corner_v[2], corner_v[3]) > jump_limit:
+    if not (values_within_jump_limit and low_x >= 0.0 and high_x <= width - 1.0
+            and low_y >= 0.0 and high_y <= height - 1.0):
         return False
     # The cell's magnitude bounds each triangle's, so this sliver test is the stricter.
     magnitude = width + height + max(high_x, high_y)
@@ -467,32 +472,6 @@ def _is_ordinary_cell(corner_x, corner_y, corner_v, width, height, jump_limit):
                 or _is_sliver(x1, y1, x2, y2, x3, y3, magnitude)
                 or _is_sliver(x2, y2, x3, y3, x0, y0, magnitude)
                 or _is_sliver(x3, y3, x0, y0, x1, y1, magnitude))
-
-
-@njit(cache=True)
-def _cell_touches_marked_tile(corner_x, corner_y, present, width, band_top, band_bottom,
-                              conflict_tiles):
-    """Does the pixel box of the cell's present corners reach a marked tile of the band?
-
-    Called once per cell in the conflict pass only, so its reference counting is cheap
-    next to the four triangle setups it saves.
-    """
-    low_x = high_x = corner_x[0]
-    low_y = high_y = corner_y[0]
-    for k in range(1, present):
-        low_x = min(low_x, corner_x[k])
-        high_x = max(high_x, corner_x[k])
-        low_y = min(low_y, corner_y[k])
-        high_y = max(high_y, corner_y[k])
-    first_x, last_x = _clamped_span(low_x, high_x, width)
-    # Clamped to the band: a cell outside it may answer True, which only costs time.
-    first_y, last_y = _clamped_span(low_y - band_top, high_y - band_top,
-                                    band_bottom - band_top)
-    for tile_y in range(first_y >> TILE_SHIFT, (last_y >> TILE_SHIFT) + 1):
-        for tile_x in range(first_x >> TILE_SHIFT, (last_x >> TILE_SHIFT) + 1):
-            if conflict_tiles[tile_y, tile_x]:
-                return True
-    return False
 
 
 @njit(cache=True)
