@@ -195,7 +195,8 @@ def project_band(grid, x, y, v, cell_row_low, cell_row_high, jump_limits, raster
     """Project the raster cloud into image rows ``[band_top, band_bottom)`` in place.
 
     Clears the state buffers (from :func:`band_buffers`), rasterises, resolves conflicts
-    and writes the band's rows of `image` (H, W) float64 and `counts` (H, W) int32.
+    and writes the band's rows of `image` (H, W) float64 and `counts` (H, W) int32 (unless
+    `counts` has no rows).
     Parameters are those of :func:`_rasterise_band`.
     """
     height, width = image.shape
@@ -217,7 +218,8 @@ def project_band(grid, x, y, v, cell_row_low, cell_row_high, jump_limits, raster
                         band_top, band_bottom, jump_limits, raster_filter, True, conflict,
                         conflict_tiles, acc, count, span)
     finish_average(acc, count, image[band_top:band_bottom].reshape(-1))
-    counts[band_top:band_bottom] = count.reshape(band_bottom - band_top, width)
+    if counts.shape[0]:
+        counts[band_top:band_bottom] = count.reshape(band_bottom - band_top, width)
 
 
 # fastmath without "contract" or "reassoc", so every expression rounds as written (the

@@ -107,7 +107,7 @@ def tmrp(
     filter_code = {"none": _tmrp_kernel.FILTER_NONE, "min": _tmrp_kernel.FILTER_MIN,
                    "max": _tmrp_kernel.FILTER_MAX}[raster_filter]
     image = np.empty((height, width))
-    counts = np.empty((height, width), dtype=np.int32)
+    counts = np.empty((height if return_counts else 0, width), dtype=np.int32)
     _project_bands(grid, positions[:, 0].copy(), positions[:, 1].copy(), values,
                    jump_limits, filter_code, image, counts)
     if return_counts:
