@@ -109,7 +109,8 @@ def accuracy(capture: Path, dataset_true_rig: Path) -> bool:
         median, p95 = pooled.quantile(0.5), pooled.quantile(0.95)
         print(f"  {name}: {pooled.scored} scored px, median |error| {median:.4f} px "
               f"(<= 0.05), p95 {p95:.4f} px (<= 0.25), density {100 * pooled.density:.2f} % "
-              f"(>= 99), all object pixels sensor1 saw {100 * pooled.object_with_gt / max(pooled.object_pixels, 1):.2f} %, "
+              f"(>= 99), all object pixels sensor1 saw "
+              f"{100 * pooled.object_with_gt / max(pooled.object_pixels, 1):.2f} %, "
               f"GT on metal/thin film {pooled.leaks_invisible} px, on background "
               f"{pooled.leaks_background} px")
         ok &= median <= 0.05 and p95 <= 0.25 and pooled.density >= 0.99

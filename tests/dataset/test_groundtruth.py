@@ -32,7 +32,8 @@ def test_gaps_at_edges_and_large_holes_stay():
 
 def test_middlebury_record():
     K = np.array([[500.0, 0, 99.5], [0, 500.0, 79.5], [0, 0, 1]])
-    calib = rectify_calibration(K, np.zeros(5), K, np.zeros(5), np.eye(3), [-50.0, 0, 0], (200, 160))
+    calib = rectify_calibration(K, np.zeros(5), K, np.zeros(5), np.eye(3), [-50.0, 0, 0],
+                                (200, 160))
     disparity = np.full((160, 200), np.nan)
     disparity[10, 10], disparity[20, 20] = 12.345, 40.0
     record = middlebury_calib(calib, disparity)

@@ -46,7 +46,8 @@ def make_rig(camera3: bool = False) -> Rig:
     calib = rectify_calibration(K, np.zeros(5), K, np.zeros(5), np.eye(3), [-60.0, 0, 0],
                                 RAW_SIZE)
     T_wcs_to_gt = make_transform(np.eye(3), [0.0, 0.0, 400.0])
-    T_wcs_to_s = T_wcs_to_gt @ invert_transform(table_motion(AXIS_POINT, AXIS_DIRECTION, DELTA_ALPHA))
+    motion = table_motion(AXIS_POINT, AXIS_DIRECTION, DELTA_ALPHA)
+    T_wcs_to_s = T_wcs_to_gt @ invert_transform(motion)
     mono = None
     if camera3:
         mono = MonoCamera(K=np.array([[150.0, 0, 59.5], [0, 150.0, 49.5], [0, 0, 1]]),
@@ -144,7 +145,8 @@ def sensor2_cloud(rig: Rig, index: int, table_angle_deg: float, step: int = 2):
     calib = rig.sensor2
     rays = pixel_rays(calib.K1, calib.raw_size)
     width, height = calib.raw_size
-    keep = ((np.arange(width * height) % width) % step == 0) & ((np.arange(width * height) // width) % step == 0)
+    pixel = np.arange(width * height)
+    keep = ((pixel % width) % step == 0) & ((pixel // width) % step == 0)
     rays = rays[keep]
     motion = table_motion(AXIS_POINT, AXIS_DIRECTION, table_angle_deg)
     centre = apply_transform(rig.T_wcs_to_s @ motion, sphere_centre_wcs(index)[None])[0]

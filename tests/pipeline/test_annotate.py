@@ -45,8 +45,8 @@ def annotated(tmp_path_factory, rig):
     masks = root / "truth"
     for scene_id in ("scene_001",):
         (masks / scene_id).mkdir(parents=True)
-        write_image(masks / scene_id / "materials.png",
-                    np.where(np.isfinite(sc.truth_disparity(rig, 1, sc.DELTA_ALPHA)), 2, 0).astype(np.uint8))
+        sphere = np.isfinite(sc.truth_disparity(rig, 1, sc.DELTA_ALPHA))
+        write_image(masks / scene_id / "materials.png", np.where(sphere, 2, 0).astype(np.uint8))
     result = annotate_capture(capture, rig_path, root / "dataset", workers=1, class_masks=masks)
     return root, capture, rig_path, result
 
@@ -205,7 +205,8 @@ def test_kill_and_resume_gives_the_same_data_set(tmp_path, rig):
 
 
 def _tree(root: Path) -> dict:
-    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+    return {str(p.relative_to(root)): p.read_bytes()
+            for p in sorted(root.rglob("*")) if p.is_file()}
 
 
 def test_changed_parameters_recompute_everything(tmp_path, rig):

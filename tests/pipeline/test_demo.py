@@ -20,13 +20,15 @@ def demo(tmp_path_factory):
 
 def test_every_stage_ran_and_wrote_its_files(demo):
     result, messages = demo
-    assert set(result.seconds) == {"simulate", "calibrate", "annotate", "split", "compare", "stereo"}
+    assert set(result.seconds) == {"simulate", "calibrate", "annotate", "split", "compare",
+                                   "stereo"}
     assert len(messages) >= 5
     assert (result.rig).is_file() and (result.capture / "truth" / "rig.yaml").is_file()
     manifest = read_manifest(result.dataset)
     assert [entry.id for entry in manifest.scenes] == result.scenes and len(result.scenes) == 2
     assert all(entry.split in ("train", "val", "test") for entry in manifest.scenes)
-    assert sorted(sum((read_split(result.dataset, n) for n in ("train", "val", "test")), [])) == result.scenes
+    listed = sum((read_split(result.dataset, n) for n in ("train", "val", "test")), [])
+    assert sorted(listed) == result.scenes
     for entry in manifest.scenes:
         assert "materials0.png" in entry.files and "disp0GT.pfm" in entry.files
 

@@ -1,11 +1,18 @@
 """split_dataset writes the split lists and the manifest's split fields."""
 
-from transpec3d.dataset.layout import Manifest, SceneEntry, read_manifest, read_split, write_manifest
+from transpec3d.dataset.layout import (
+    Manifest,
+    SceneEntry,
+    read_manifest,
+    read_split,
+    write_manifest,
+)
 from transpec3d.pipeline.split import split_dataset
 
 
 def _dataset(root, objects_per_scene):
-    scenes = [SceneEntry(id=f"s{i:02d}", split=None, category={"top": "transparent", "sub": "single"},
+    category = {"top": "transparent", "sub": "single"}
+    scenes = [SceneEntry(id=f"s{i:02d}", split=None, category=category,
                          objects=[{"id": o, "name": o, "material": "transparent"} for o in objects],
                          lightings=[0], table_angle_deg=31.4, image_size=(8, 6), density=0.5,
                          files={}) for i, objects in enumerate(objects_per_scene)]

@@ -23,7 +23,8 @@ def _scene(rng):
     plane = np.array([0, 0, 50.0]) + st[:, :1] * u + st[:, 1:] * v
     plane += rng.normal(0, 0.05, (len(plane), 1)) * normal
     direction = rng.normal(size=(3000, 3))
-    ball = np.array([0, 0, 10.0]) + 20 * direction / np.linalg.norm(direction, axis=1, keepdims=True)
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    ball = np.array([0, 0, 10.0]) + 20 * direction
     return np.vstack([plane, ball]), normal, len(plane)
 
 
@@ -33,7 +34,8 @@ def test_auto_plane_finds_the_background_and_keeps_the_ball():
     found_normal, offset = background_plane(points, spec, seed=1)
     assert abs(abs(found_normal @ normal) - 1) < 1e-5
     assert abs(abs(offset) - abs(normal @ [0, 0, 50.0])) < 0.01
-    keep = foreground_mask(points, (found_normal, offset), spec.tolerance_mm, np.array([0, 0, -400.0]))
+    sensor = np.array([0, 0, -400.0])
+    keep = foreground_mask(points, (found_normal, offset), spec.tolerance_mm, sensor)
     assert not keep[:n_plane].any()
     # the ball's points within 1 mm of the plane or behind it go too; none do here
     assert keep[n_plane:].all()
@@ -54,7 +56,8 @@ def test_none_keeps_everything_and_volume_crops():
     points = np.array([[0, 0, 0.0], [5, 5, 5], [11, 0, 0]])
     assert background_plane(points, parse_background(None)) is None
     assert foreground_mask(points, None, 1.0, np.zeros(3)).all()
-    assert measuring_volume_mask(points, [-10, -10, -10], [10, 10, 10]).tolist() == [True, True, False]
+    inside = measuring_volume_mask(points, [-10, -10, -10], [10, 10, 10])
+    assert inside.tolist() == [True, True, False]
 
 
 @pytest.mark.parametrize("value", ["sometimes", {"plane_wcs": [0, 0, 0, 1]}, {"plane_wcs": [1, 2]},

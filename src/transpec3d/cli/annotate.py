@@ -11,7 +11,8 @@ from transpec3d.cli import cli
 @click.argument("capture", type=click.Path(file_okay=False))
 @click.option("--rig", "rig_path", required=True, type=click.Path(dir_okay=False),
               help="Rig file from `transpec3d calibrate`.")
-@click.option("-o", "--out", required=True, type=click.Path(file_okay=False), help="Data-set folder.")
+@click.option("-o", "--out", required=True, type=click.Path(file_okay=False),
+              help="Data-set folder.")
 @click.option("--workers", type=int, help="Worker processes [number of cores].")
 @click.option("--raster-filter", type=click.Choice(["max", "min", "none"]), default="max",
               show_default=True, help="TMRP reference filter (max: nearest surface wins).")

@@ -53,7 +53,8 @@ def _print_summary(result, scenes, lightings, scale) -> None:
         f"{c['wcs_gt_deg']:.4f}°, wcs in sensor2 {1000 * c['wcs_s_mm']:.1f} µm / "
         f"{c['wcs_s_deg']:.4f}°, focal {c['focal_px']:+.3f} px, baseline "
         f"{c['baseline_mm']:+.4f} mm;\n  end to end over the measuring volume: "
-        f"|Δx| ≤ {c['x_px']:.3f} px, |Δy| ≤ {c['y_px']:.3f} px, |Δd| ≤ {c['disparity_px']:.3f} px")
+        f"|Δx| ≤ {c['x_px']:.3f} px, |Δy| ≤ {c['y_px']:.3f} px, "
+        f"|Δd| ≤ {c['disparity_px']:.3f} px")
     t = result.truth
     echo(
         f"ground truth vs analytic truth (object pixels sensor1 saw, 2 px from silhouettes, "
@@ -76,9 +77,9 @@ def _print_summary(result, scenes, lightings, scale) -> None:
         echo(f"split: {warning}")
     shares = result.split.achieved["all"]
     echo("split: " + " / ".join(f"{name} {100 * share:.0f} %" for name, share in shares.items()))
-    echo("seconds per stage: " + ", ".join(f"{name} {seconds:.1f}"
-                                                    for name, seconds in result.seconds.items())
-                  + f" (total {sum(result.seconds.values()):.1f}); annotate: "
-                  + ", ".join(f"{name} {seconds:.1f}" for name, seconds in result.annotate_seconds.items()
-                              if name != "wall"))
+    stages = ", ".join(f"{name} {seconds:.1f}" for name, seconds in result.seconds.items())
+    annotate = ", ".join(f"{name} {seconds:.1f}"
+                         for name, seconds in result.annotate_seconds.items() if name != "wall")
+    echo(f"seconds per stage: {stages} (total {sum(result.seconds.values()):.1f}); "
+         f"annotate: {annotate}")
     echo(f"files: capture {result.capture}, rig {result.rig}, data set {result.dataset}")

@@ -23,8 +23,8 @@ def split_command(dataset, ratios, seed):
     from transpec3d.pipeline.split import split_dataset
 
     result = split_dataset(dataset, ratios=ratios, seed=seed)
-    table = Table(title=f"achieved split (target {' / '.join(f'{100 * r:.1f}' for r in result.ratios)} %)",
-                  box=box.SIMPLE_HEAD)
+    targets = " / ".join(f"{100 * r:.1f}" for r in result.ratios)
+    table = Table(title=f"achieved split (target {targets} %)", box=box.SIMPLE_HEAD)
     table.add_column("category")
     table.add_column("scenes", justify="right")
     for name in SPLIT_NAMES:

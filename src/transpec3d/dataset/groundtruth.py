@@ -271,7 +271,7 @@ def annotate_scene(inputs: SceneInputs, rig: Rig, params: AnnotateParams = Annot
         if materials0.shape != (height, width) or materials0.dtype != np.uint8:
             raise TranspecError(
                 f"{inputs.scene_id}: material mask must be 8-bit {width}x{height}, got "
-                f"{materials0.dtype} {materials0.shape[1::-1] if materials0.ndim >= 2 else materials0.shape}")
+                f"{materials0.dtype} of shape {materials0.shape}")
 
     return SceneOutputs(
         scene_id=inputs.scene_id,
@@ -361,9 +361,10 @@ def repair_single_dropouts(points: np.ndarray, raster_index: np.ndarray,
     mean = around.mean(axis=0)
     spread = np.linalg.norm(around - mean, axis=2).max(axis=0)
     ok = spread <= max_spread_mm
-    added_index = np.column_stack([cols[ok] + low[0], rows[ok] + low[1]]).astype(index.dtype)
+    raster_index = np.asarray(raster_index)
+    added_index = np.column_stack([cols[ok] + low[0], rows[ok] + low[1]])
     return (np.vstack([points, mean[ok]]),
-            np.vstack([np.asarray(raster_index), added_index.astype(np.asarray(raster_index).dtype)]))
+            np.vstack([raster_index, added_index.astype(raster_index.dtype)]))
 
 
 def fill_maps(cloud_s: np.ndarray, calib, params: AnnotateParams):

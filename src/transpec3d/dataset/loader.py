@@ -13,7 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from transpec3d.dataset.layout import image_name, read_calib_txt, read_manifest, read_split, scene_dir
+from transpec3d.dataset.layout import (
+    image_name,
+    read_calib_txt,
+    read_manifest,
+    read_split,
+    scene_dir,
+)
 from transpec3d.errors import TranspecError
 from transpec3d.io.image import read_image
 from transpec3d.io.pfm import read_pfm

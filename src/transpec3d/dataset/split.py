@@ -175,7 +175,8 @@ def assign_splits(scenes: list[dict], ratios=DEFAULT_RATIOS, seed: int = 0) -> S
         for key in (category_of[scene_id], "all"):
             row = counts_by_key.setdefault(key, dict.fromkeys(SPLIT_NAMES, 0))
             row[SPLIT_NAMES[choice]] += 1
-    counts_by_key = {key: counts_by_key[key] for key in sorted(counts_by_key, key=lambda k: (k == "all", k))}
+    counts_by_key = {key: counts_by_key[key]
+                     for key in sorted(counts_by_key, key=lambda k: (k == "all", k))}
     achieved = {key: {name: row[name] / sum(row.values()) for name in SPLIT_NAMES}
                 for key, row in counts_by_key.items()}
     warnings = _warnings(achieved["all"], ratios, groups, total)

@@ -72,7 +72,8 @@ class TruthComparison:
             sum(c.leaks_background for c in items))
 
 
-def away_from_silhouettes(instances: np.ndarray, truth_valid: np.ndarray, band: int = 2) -> np.ndarray:
+def away_from_silhouettes(instances: np.ndarray, truth_valid: np.ndarray,
+                          band: int = 2) -> np.ndarray:
     """Pixels whose (2·band+1)² neighbourhood holds one instance id and no truth gap."""
     kernel = np.ones((2 * band + 1, 2 * band + 1), np.uint8)
     ids = np.asarray(instances).astype(np.uint16)
@@ -113,7 +114,8 @@ def seen_by_sensor1(truth_disparity: np.ndarray, rig_truth: Rig, table_angle_deg
     P1 = np.asarray(calib.P1)
     points_rect = np.column_stack([(cols - P1[0, 2]) * z / P1[0, 0],
                                    (rows - P1[1, 2]) * z / P1[1, 1], z])
-    points = apply_transform(invert_transform(rig_truth.T_gt_to_s_rect(table_angle_deg)), points_rect)
+    T_srect_to_gt = invert_transform(rig_truth.T_gt_to_s_rect(table_angle_deg))
+    points = apply_transform(T_srect_to_gt, points_rect)
     K = np.asarray(rig_truth.sensor1.K)
     raster_w, raster_h = rig_truth.sensor1.raster_size
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -159,7 +161,8 @@ def compare_scene(gt: np.ndarray, truth: np.ndarray, instances: np.ndarray,
     scored = interior & visible & seen_inside
     errors = np.abs(gt[scored & has_gt].astype(np.float64) - truth[scored & has_gt])
     objects = visible & seen
-    background_interior = away_from_silhouettes(instances, np.ones_like(truth_valid), band) & (instances == 0)
+    background_interior = (away_from_silhouettes(instances, np.ones_like(truth_valid), band)
+                           & (instances == 0))
     invisible = interior & np.isin(materials, THERMALLY_INVISIBLE)
     return TruthComparison(errors, int(scored.sum()), int(objects.sum()),
                            int((objects & has_gt).sum()), int((invisible & has_gt).sum()),
@@ -260,7 +263,8 @@ def rig_errors(estimate: Rig, truth: Rig, points_wcs: np.ndarray, table_angle_de
     true_direction = np.asarray(truth.axis.direction) / np.linalg.norm(truth.axis.direction)
     offset = np.asarray(truth.axis.point) - np.asarray(estimate.axis.point)
     errors = {
-        "axis_direction_deg": float(np.degrees(np.arccos(np.clip(direction @ true_direction, -1, 1)))),
+        "axis_direction_deg": float(np.degrees(np.arccos(np.clip(direction @ true_direction,
+                                                                 -1, 1)))),
         "axis_offset_mm": float(np.linalg.norm(offset - (offset @ direction) * direction)),
         "delta_alpha_deg": float(estimate.delta_alpha_deg - truth.delta_alpha_deg),
     }

@@ -163,7 +163,8 @@ def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: 
     manifest = read_manifest(result.dataset)
     result.scenes = [entry.id for entry in manifest.scenes]
     angle = manifest.scenes[0].table_angle_deg
-    result.calibration = rig_errors(calibration.rig, rig_truth, _volume_points(result.capture), angle)
+    result.calibration = rig_errors(calibration.rig, rig_truth, _volume_points(result.capture),
+                                    angle)
     result.truth, per_scene = compare_with_truth(result.capture, result.dataset,
                                                  calibration.rig.sensor2)
     result.seconds["compare"] = time.perf_counter() - clock
@@ -270,6 +271,7 @@ def _material_rows(result: DemoResult, per_scene) -> dict:
         rows[MATERIAL_NAMES[code]] = MaterialRow(
             pixels=int(len(has_gt)), gt_density=float(has_gt.mean()),
             gt_median_px=float(np.median(gt_errors)) if len(gt_errors) else float("nan"),
-            stereo_bad=float((missing | (np.abs(np.where(missing, 0, stereo)) > BAD_THRESHOLD_PX)).mean()),
+            stereo_bad=float((missing | (np.abs(np.where(missing, 0, stereo))
+                                         > BAD_THRESHOLD_PX)).mean()),
             stereo_missing=float(missing.mean()))
     return rows

@@ -75,7 +75,8 @@ def parse_background(value) -> BackgroundSpec:
     if value == "auto":
         return BackgroundSpec("auto")
     if not isinstance(value, dict):
-        raise TranspecError(f"background must be none, auto or a mapping with plane_wcs, not {value!r}")
+        raise TranspecError("background must be none, auto or a mapping with plane_wcs, "
+                            f"not {value!r}")
     tolerance = value.get("tolerance_mm", DEFAULT_TOLERANCE_MM)
     if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)) or not tolerance > 0:
         raise TranspecError(f"background.tolerance_mm must be a positive number, not {tolerance!r}")
@@ -87,7 +88,8 @@ def parse_background(value) -> BackgroundSpec:
     except (TypeError, ValueError):
         plane = np.zeros(0)
     if plane.shape != (4,) or not np.all(np.isfinite(plane)) or np.linalg.norm(plane[:3]) == 0:
-        raise TranspecError("background.plane_wcs must be four numbers [a, b, c, d] with (a, b, c) != 0")
+        raise TranspecError("background.plane_wcs must be four numbers [a, b, c, d] "
+                            "with (a, b, c) != 0")
     return BackgroundSpec("plane", plane, float(tolerance))
 
 
@@ -106,7 +108,8 @@ def measuring_volume_mask(points_wcs: np.ndarray, low, high) -> np.ndarray:
     low = np.asarray(low, dtype=np.float64)
     high = np.asarray(high, dtype=np.float64)
     if low.shape != (3,) or high.shape != (3,) or np.any(high < low):
-        raise TranspecError(f"measuring volume needs min <= max with 3 values each, got {low}, {high}")
+        raise TranspecError("measuring volume needs min <= max with 3 values each, "
+                            f"got {low}, {high}")
     return np.all((points_wcs >= low) & (points_wcs <= high), axis=1)
 
 
@@ -127,7 +130,8 @@ def background_plane(points_wcs: np.ndarray, spec: BackgroundSpec, *, seed: int 
     rng = np.random.default_rng(seed)
     subset = points_wcs
     if len(points_wcs) > _RANSAC_SAMPLE_POINTS:
-        subset = points_wcs[np.sort(rng.choice(len(points_wcs), _RANSAC_SAMPLE_POINTS, replace=False))]
+        chosen = rng.choice(len(points_wcs), _RANSAC_SAMPLE_POINTS, replace=False)
+        subset = points_wcs[np.sort(chosen)]
     rough = fit_plane(subset, ransac_threshold=spec.tolerance_mm, seed=seed)
     near = np.abs(rough.distances(points_wcs)) <= spec.tolerance_mm
     fit = fit_plane(points_wcs[near])
