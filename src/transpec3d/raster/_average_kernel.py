@@ -15,6 +15,7 @@ per pixel) with the columns below, plus ``count[p]`` (int32). Kernels add a cand
     acc[p, SUM_WEIGHTED_VALUE] += weight * value
 
 (written out in each kernel: a helper taking arrays costs reference counting per call).
+TMRP instead sets the sums at a pixel's first candidate, so its ``acc`` needs no clearing.
 """
 
 from __future__ import annotations

@@ -12,9 +12,10 @@ filter is resolved on the fly:
    value) and the range of the candidates' raster indices.
 2. :func:`_find_conflicts` marks the pixels where some candidate lies more than 1 raster
    step from the reference (foreground and background meet there; typically a few
-   percent of the pixels) and clears their sums.
+   percent of the pixels) and clears their counts.
 3. A second pass (``conflict_pass=True``) re-rasterises only the cells whose box reaches
-   a marked 8×8 tile and accumulates, in marked pixels, the candidates within ±1 of the reference.
+   a marked 8×8 tile and accumulates, in marked pixels, the candidates within ±1 of the
+   reference.
 
 Candidates of one pixel are produced in the reference program's order: raster cells row by
 row, and within a cell the triangles (TL,TR,BL), (TR,BL,BR), (BL,BR,TL), (BR,TL,TR).
@@ -28,8 +29,9 @@ identically; the barycentric weights use half the absolute cross products instea
 reference's Heron formula, which cancels to NaN on some edges.
 
 Pixel state of a band: ``acc`` and ``count`` as in :mod:`._average_kernel` (``acc`` with a
-fourth column, the reference value, when filtering) and ``span`` (int16, one row per
-pixel): the reference's raster index and the range of all candidates' raster indices.
+fourth column, the reference value, when filtering; never cleared, a pixel's first
+candidate sets it) and ``span`` (int16, one row per pixel): the reference's raster index
+and the range of all candidates' raster indices.
 """
 
 from __future__ import annotations

@@ -101,7 +101,7 @@ def tmrp(
         raise TranspecError(
             f"unknown raster filter {raster_filter!r}; use one of {', '.join(RASTER_FILTERS)}"
         )
-    raster_x, raster_y, grid = place_points_on_raster(raster_index, positions.shape[0])
+    grid = place_points_on_raster(raster_index, positions.shape[0])[2]
     jump_limits = _value_jump_limits(values, grid, max_value_jump, relative_value_jump)
 
     filter_code = {"none": _tmrp_kernel.FILTER_NONE, "min": _tmrp_kernel.FILTER_MIN,
