@@ -14,7 +14,8 @@ from transpec3d.cli import cli
 @click.option("--lightings", type=int, default=2, show_default=True, help="Lightings per scene.")
 @click.option("--scale", type=float, default=0.5, show_default=True,
               help="Image size scale of the simulation (1.0 = the paper's sensors).")
-@click.option("--seed", type=int, default=0, show_default=True, help="Simulation seed.")
+@click.option("--seed", type=int, default=None,
+              help="Simulation seed [a seed whose scenes show glass alone and beside diffuse objects].")
 @click.option("--workers", type=int, default=1, show_default=True,
               help="Annotation worker processes.")
 def demo_command(out_dir, scenes, lightings, scale, seed, workers):
@@ -27,11 +28,12 @@ def demo_command(out_dir, scenes, lightings, scale, seed, workers):
     """
     from rich.console import Console
 
-    from transpec3d.pipeline.demo import run_demo
+    from transpec3d.pipeline.demo import DEMO_SEED, run_demo
 
     console = Console(stderr=True)
     with console.status("demo") as status:
-        result = run_demo(out_dir, scenes=scenes, lightings=lightings, scale=scale, seed=seed,
+        result = run_demo(out_dir, scenes=scenes, lightings=lightings, scale=scale,
+                          seed=DEMO_SEED if seed is None else seed,
                           workers=workers, progress=lambda message: status.update(message))
     _print_summary(result, scenes, lightings, scale)
 

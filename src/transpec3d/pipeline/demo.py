@@ -43,6 +43,12 @@ MATERIAL_NAMES = {1: "diffuse", 2: "transparent", 3: "translucent", 4: "specular
 BAD_THRESHOLD_PX = 2.0
 
 
+
+# Scenes 0-3 of this seed: one glass, one diffuse object, two glasses, glass beside a
+# diffuse object (seed 0 draws a thin-film cup and a metal ball alone, which sensor1 cannot
+# see and so show no ground truth).
+DEMO_SEED = 7
+
 @dataclass
 class MaterialRow:
     """Ground truth and a stereo matcher on the pixels of one material (away from silhouettes).
@@ -88,7 +94,7 @@ class DemoResult:
 
 
 def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: float = 0.5,
-             seed: int = 0, workers: int = 1, progress=None) -> DemoResult:
+             seed: int = DEMO_SEED, workers: int = 1, progress=None) -> DemoResult:
     """Simulate, calibrate, annotate, split and check against the truth.
 
     Parameters
@@ -101,7 +107,8 @@ def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: 
     scale : float
         Image size scale of the simulation (1.0 = the paper's sensors).
     seed : int
-        Simulation seed.
+        Simulation seed; the default :data:`DEMO_SEED` draws four scenes that show
+        transparent objects alone and beside diffuse ones.
     workers : int
         Annotation worker processes. One by default: the demo's scenes are small, and every
         worker process first loads the compiled kernels (about a second each).
