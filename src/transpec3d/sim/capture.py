@@ -85,7 +85,8 @@ def write_checkerboards(root: Path, config: dict, rig, rng: np.random.Generator)
     cal = config["calibration"]
     folder = _folder(root / "calibration" / "stereo")
     poses = default_board_poses(cal["board_views"], config["sensor2"]["distance_mm"], rng,
-                                calib=rig.sensor2, max_shift_mm=cal["board_max_shift_mm"])
+                                calib=rig.sensor2, max_shift_mm=cal["board_max_shift_mm"],
+                                max_tilt_deg=cal["board_max_tilt_deg"])
     views = render_checkerboard_views(rig.sensor2, poses, tuple(cal["board_inner_corners"]),
                                       cal["board_square_mm"],
                                       supersample=cal["board_supersample"],

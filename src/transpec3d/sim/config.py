@@ -93,12 +93,13 @@ _DEFAULTS: dict[str, Any] = {
         "sphere_bar_poses": 4,
     },
     "calibration": {
-        "board_inner_corners": [8, 6],
-        "board_square_mm": 20.0,
-        "board_views": 14,
-        "board_max_shift_mm": 105.0,
+        "board_inner_corners": [11, 8],
+        "board_square_mm": 25.0,
+        "board_views": 20,
+        "board_max_shift_mm": 55.0,
+        "board_max_tilt_deg": 45.0,
         "board_calibrate_flags": 128,
-        "board_supersample": 2,
+        "board_supersample": 4,
         "board_noise": 1.0,
         "active_stereo_step": 2,
         "specimen_stereo_step": 2,
@@ -331,7 +332,7 @@ _POSITIVE = ("volume.size_mm", "sensor1.raster_size", "sensor1.focal_px", "senso
              "specimens.prism_size_mm", "specimens.sphere_bar_distance_mm",
              "specimens.sphere_bar_diameters_mm", "calibration.board_inner_corners",
              "calibration.board_square_mm", "calibration.board_views",
-             "calibration.board_max_shift_mm",
+             "calibration.board_max_shift_mm", "calibration.board_max_tilt_deg",
              "calibration.board_supersample", "calibration.active_stereo_step",
              "calibration.specimen_stereo_step")
 _UNIT_INTERVAL = ("sensor1.dropout_fraction", "background.albedo")
