@@ -1,22 +1,13 @@
 """`transpec3d annotate` on a tiny analytic capture: exit codes, summary, resume."""
 
-import importlib.util
-from pathlib import Path
-
 from transpec3d.cli import main
 from transpec3d.dataset.layout import read_manifest
 
+import synthetic_capture as sc
 
-def _helper():
-    path = Path(__file__).resolve().parents[1] / "pipeline" / "synthetic_capture.py"
-    spec = importlib.util.spec_from_file_location("synthetic_capture", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_annotate_command_then_resume(tmp_path, capsys):
-    sc = _helper()
     rig = sc.make_rig()
     capture = sc.make_capture(tmp_path / "capture", rig, 2, 1)
     rig_path = sc.save_test_rig(tmp_path / "rig.yaml", rig)

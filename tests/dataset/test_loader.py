@@ -1,8 +1,5 @@
 """StereoDataset reads an annotated data set as dicts of NumPy arrays."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -12,18 +9,12 @@ from transpec3d.io.pfm import read_pfm
 from transpec3d.pipeline.annotate import annotate_capture
 from transpec3d.pipeline.split import split_dataset
 
+import synthetic_capture as sc
 
-def _helper():
-    path = Path(__file__).resolve().parents[1] / "pipeline" / "synthetic_capture.py"
-    spec = importlib.util.spec_from_file_location("synthetic_capture", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
-    sc = _helper()
     root = tmp_path_factory.mktemp("loader")
     rig = sc.make_rig()
     capture = sc.make_capture(root / "capture", rig, 3, 2)

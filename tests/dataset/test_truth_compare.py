@@ -1,8 +1,5 @@
 """Truth comparison on the analytic sphere capture: visibility, silhouettes, figures."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 
 from transpec3d.dataset.groundtruth import AnnotateParams, SceneInputs, annotate_scene
@@ -14,16 +11,10 @@ from transpec3d.dataset.truth_compare import (
 )
 from transpec3d.rig.background import parse_background
 
-
-def _helper():
-    path = Path(__file__).resolve().parents[1] / "pipeline" / "synthetic_capture.py"
-    spec = importlib.util.spec_from_file_location("synthetic_capture", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+import synthetic_capture as sc
 
 
-sc = _helper()
+
 
 
 def test_silhouette_band():

@@ -1,6 +1,5 @@
 """Annotation of an analytic capture (one sphere before a lab-fixed plane) against its truth."""
 
-import importlib.util
 import json
 import os
 import subprocess
@@ -19,16 +18,10 @@ from transpec3d.io.pfm import read_pfm
 from transpec3d.io.yamlio import load_yaml, save_yaml
 from transpec3d.pipeline.annotate import annotate_capture
 
-
-def _load_helper():
-    spec = importlib.util.spec_from_file_location(
-        "synthetic_capture", Path(__file__).with_name("synthetic_capture.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+import synthetic_capture as sc
 
 
-sc = _load_helper()
+
 
 
 @pytest.fixture(scope="module")

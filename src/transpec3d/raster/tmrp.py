@@ -199,11 +199,16 @@ def typical_value_step(values, grid):
         The median over all horizontally or vertically adjacent pairs; NaN if there are
         none.
     """
-    dense = np.where(grid >= 0, values[np.maximum(grid, 0)], np.nan)
+    dense = _values_on_raster(values, grid)
     steps = np.concatenate([np.abs(np.diff(dense, axis=1)).ravel(),
                             np.abs(np.diff(dense, axis=0)).ravel()])
     steps = steps[np.isfinite(steps)]
     return float(np.median(steps)) if steps.size else float("nan")
+
+
+def _values_on_raster(values, grid):
+    """Point values laid out on the raster (RH, RW), NaN where no point."""
+    return np.where(grid >= 0, values[np.maximum(grid, 0)], np.nan)
 
 
 def _project_bands(grid, x, y, values, jump_limits, filter_code, image, counts):
@@ -266,7 +271,7 @@ def local_value_steps(values, grid):
     ndarray, shape (RH-1, RW-1), float64
         Local step per cell (NaN where the 3×3 neighbourhood has no step at all).
     """
-    dense = np.where(grid >= 0, values[np.maximum(grid, 0)], np.nan)
+    dense = _values_on_raster(values, grid)
     across = np.abs(np.diff(dense, axis=1))  # (RH, RW-1)
     down = np.abs(np.diff(dense, axis=0))  # (RH-1, RW)
     sides = np.stack([across[:-1], across[1:], down[:, :-1], down[:, 1:]])

@@ -1,6 +1,7 @@
 """A tiny analytic capture for the annotation tests: one sphere before a lab-fixed plane.
 
-Not a test module (no ``test_`` prefix); test files load it with :func:`load_helper`.
+Test files ``import synthetic_capture``: ``tests/conftest.py`` puts ``tests/_support`` on
+``sys.path``.
 Everything is exact: sensor1's points are ray-sphere/plane intersections on its raster, and
 the truth disparity of sensor2's rectified views is computed by intersecting each pixel's
 ray with the turned sphere, independently of the code under test.
@@ -8,7 +9,6 @@ ray with the turned sphere, independently of the code under test.
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -30,14 +30,6 @@ PLANE_WCS = np.array([0.0, 0.0, 1.0, -60.0])  # z = 60 mm in wcs, behind the sph
 SENSOR1_RASTER = (160, 120)
 SENSOR1_F = 200.0
 RAW_SIZE = (160, 120)
-
-
-def load_helper():
-    """This module, for test files elsewhere in the tree."""
-    spec = importlib.util.spec_from_file_location("synthetic_capture", __file__)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def make_rig(camera3: bool = False) -> Rig:
