@@ -37,6 +37,7 @@ from transpec3d.io.image import read_image
 from transpec3d.io.pfm import read_pfm
 from transpec3d.io.ply import read_ply
 from transpec3d.io.yamlio import load_yaml
+from transpec3d.rig.rigfile import load_rig
 
 MATERIAL_NAMES = {1: "diffuse", 2: "transparent", 3: "translucent", 4: "specular", 5: "metal",
                   6: "thin_film"}
@@ -149,8 +150,9 @@ def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: 
     clock = time.perf_counter()
     say("annotating with the calibrated rig")
     from transpec3d.pipeline.annotate import annotate_capture
+    capture_config = load_yaml(result.capture / "capture.yaml")
     background = None
-    if load_yaml(result.capture / "capture.yaml").get("background") in (None, "none"):
+    if capture_config.get("background") in (None, "none"):
         background = "auto"
     annotated = annotate_capture(result.capture, result.rig, result.dataset, workers=workers,
                                  class_masks=result.capture / "truth" / "scenes",
@@ -165,15 +167,14 @@ def run_demo(out_dir="demo_out", *, scenes: int = 4, lightings: int = 2, scale: 
 
     clock = time.perf_counter()
     say("comparing with the simulator's truth")
-    from transpec3d.rig.rigfile import load_rig
     rig_truth = load_rig(result.capture / "truth" / "rig.yaml")
     manifest = read_manifest(result.dataset)
     result.scenes = [entry.id for entry in manifest.scenes]
     angle = manifest.scenes[0].table_angle_deg
-    result.calibration = rig_errors(calibration.rig, rig_truth, _volume_points(result.capture),
+    result.calibration = rig_errors(calibration.rig, rig_truth, _volume_points(capture_config),
                                     angle)
     result.truth, per_scene = compare_with_truth(result.capture, result.dataset,
-                                                 calibration.rig.sensor2)
+                                                 calibration.rig.sensor2, rig_truth)
     result.seconds["compare"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
@@ -193,16 +194,16 @@ def _clear_previous(folder: Path, marker: str) -> None:
         shutil.rmtree(folder)
 
 
-def _volume_points(capture: Path) -> np.ndarray:
+def _volume_points(capture_config: dict) -> np.ndarray:
     """A 5×5×5 grid over the measuring volume of capture.yaml (±60 mm without one)."""
-    volume = load_yaml(capture / "capture.yaml").get("measuring_volume_wcs") or {}
+    volume = capture_config.get("measuring_volume_wcs") or {}
     low = np.asarray(volume.get("min", [-60.0] * 3), dtype=float)
     high = np.asarray(volume.get("max", [60.0] * 3), dtype=float)
     axes = [np.linspace(a, b, 5) for a, b in zip(low, high, strict=True)]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
-def compare_with_truth(capture, dataset, calib):
+def compare_with_truth(capture, dataset, calib, rig_truth=None):
     """Compare every scene of a data set made from a simulated capture with its truth.
 
     Parameters
@@ -213,6 +214,8 @@ def compare_with_truth(capture, dataset, calib):
         The data set annotated from it.
     calib : StereoCalibration
         The rectification the data set was made with (the rig file's ``sensor2``).
+    rig_truth : Rig, optional
+        The capture's ``truth/rig.yaml``, when the caller has loaded it already.
 
     Returns
     -------
@@ -221,10 +224,9 @@ def compare_with_truth(capture, dataset, calib):
     per_scene : list of (SceneEntry, (truth, instances, materials, seen, gt))
         The maps, in the data set's rectified left view.
     """
-    from transpec3d.rig.rigfile import load_rig
-
     capture, dataset = Path(capture), Path(dataset)
-    rig_truth = load_rig(capture / "truth" / "rig.yaml")
+    if rig_truth is None:
+        rig_truth = load_rig(capture / "truth" / "rig.yaml")
     comparisons, per_scene = [], []
     for entry in read_manifest(dataset).scenes:
         truth_dir = capture / "truth" / "scenes" / entry.id
