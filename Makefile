@@ -2,6 +2,10 @@
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+# The TMRP kernels compiled ahead of time (see src/transpec3d/raster/_aot.py).
+KERNELS := $(VENV)/.kernels
+KERNEL_SOURCES := $(addprefix src/transpec3d/raster/,_tmrp_kernel.py _average_kernel.py \
+                    _pixel_state.py _aot.py)
 DEMO_OUT ?= demo_out
 
 .PHONY: demo test bench clean
@@ -11,14 +15,18 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check -e ".[dev]"
 	touch $(STAMP)
 
-demo: $(STAMP)
+$(KERNELS): $(STAMP) $(KERNEL_SOURCES)
+	$(PY) -m transpec3d.raster._aot
+	touch $(KERNELS)
+
+demo: $(KERNELS)
 	$(VENV)/bin/transpec3d demo --out $(DEMO_OUT)
 
-test: $(STAMP)
+test: $(KERNELS)
 	$(PY) -m pytest
 
-bench: $(STAMP)
+bench: $(KERNELS)
 	$(PY) benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) $(DEMO_OUT) bench_out .pytest_cache .hypothesis
+	rm -rf $(VENV) src/transpec3d/raster/_tmrp_aot*.so $(DEMO_OUT) bench_out .pytest_cache .hypothesis

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from transpec3d.io.ply import write_ply
+from transpec3d.raster._aot import tmrp_kernels
 from transpec3d.raster.example import example_cloud
 from transpec3d.raster.tmrp import tmrp
 
@@ -83,8 +84,9 @@ def griddata_comparison(cloud, shape, tmrp_image):
 def main() -> None:
     cloud = example_cloud(raster=RASTER, image=IMAGE)
     shape = IMAGE[::-1]
+    kernels = tmrp_kernels().__name__.rpartition("._")[2]
     print(f"example cloud: {len(cloud.values)} points on a {RASTER[0]}x{RASTER[1]} raster "
-          f"-> {IMAGE[0]}x{IMAGE[1]}, max filter")
+          f"-> {IMAGE[0]}x{IMAGE[1]}, max filter; kernels: {kernels}")
     image, wall, cpu = in_process(cloud, shape)
     valid = np.count_nonzero(~np.isnan(image))
     print(f"tmrp() median of {CALLS} calls: {wall * 1000:.1f} ms wall, {cpu * 1000:.1f} ms CPU "

@@ -2,9 +2,10 @@
 
 Reads the chosen PLY properties, applies ply2image's scale and offsets
 ``(raw + pre) * scale + post`` to x, y and the value, projects with TMRP (or the simple
-splat) and writes PFM, BBF, 16-bit PNG or NPY by the output's suffix. Only NumPy, numba
-and the chosen writer are imported (no OpenCV unless the output is PNG), so a projection
-starts quickly.
+splat) and writes PFM, BBF, 16-bit PNG or NPY by the output's suffix. Only NumPy, the
+TMRP kernels (compiled ahead of time when built, see :mod:`transpec3d.raster._aot`) and the
+chosen writer are imported (no OpenCV unless the output is PNG), so a projection starts
+quickly.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ import math
 
 from numba import njit
 
-from transpec3d.raster._average_kernel import FIRST_VALUE, SUM_WEIGHT, SUM_WEIGHTED_VALUE
+from transpec3d.raster._pixel_state import FIRST_VALUE, SUM_WEIGHT, SUM_WEIGHTED_VALUE
 
 
 @njit(cache=True)
@@ -14,7 +14,7 @@ def splat_points(x, y, v, height, width, acc, count):
     """Give each point's value to the pixels (floor(x), floor(y)) … (+1, +1) it lies between.
 
     The bilinear weights are candidates accumulated in `acc`, `count` as described in
-    :mod:`._average_kernel`; a weight of 0 (a point exactly on a pixel row or column) still
+    :mod:`._pixel_state`; a weight of 0 (a point exactly on a pixel row or column) still
     counts as a candidate, as in the reference.
     """
     for i in range(x.shape[0]):

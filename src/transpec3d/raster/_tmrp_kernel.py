@@ -28,10 +28,8 @@ expressions are exactly the reference's, so pixels on triangle edges are decided
 identically; the barycentric weights use half the absolute cross products instead of the
 reference's Heron formula, which cancels to NaN on some edges.
 
-Pixel state of a band: ``acc`` and ``count`` as in :mod:`._average_kernel` (``acc`` with a
-fourth column, the reference value, when filtering; never cleared, a pixel's first
-candidate sets it) and ``span`` (int16, one row per pixel): the reference's raster index
-and the range of all candidates' raster indices.
+The pixel state of a band (``acc``, ``count``, ``span``; never cleared but ``count``, a
+pixel's first candidate sets the rest) is laid out as :mod:`._pixel_state` describes.
 """
 
 from __future__ import annotations
@@ -41,60 +39,29 @@ import math
 import numpy as np
 from numba import njit
 
-from transpec3d.raster._average_kernel import (
+from transpec3d.raster._average_kernel import finish_average
+from transpec3d.raster._pixel_state import (
+    FILTER_MAX,
+    FILTER_MIN,
+    FILTER_NONE,
     FIRST_VALUE,
-    N_AVERAGE_COLUMNS,
+    HIGH_RX,
+    HIGH_RY,
+    LOW_RX,
+    LOW_RY,
+    REF_RX,
+    REF_RY,
+    REFERENCE_VALUE,
     SUM_WEIGHT,
     SUM_WEIGHTED_VALUE,
-    finish_average,
+    TILE_SHIFT,
 )
 
-FILTER_NONE = 0
-FILTER_MIN = 1
-FILTER_MAX = 2
-
-REFERENCE_VALUE = 3  # column of acc after the averaging columns
-N_FILTER_ACC_COLUMNS = 4
-
-# Columns of span.
-REF_RX = 0
-REF_RY = 1
-LOW_RX = 2
-HIGH_RX = 3
-LOW_RY = 4
-HIGH_RY = 5
-N_SPAN_COLUMNS = 6
-
-TILE_SHIFT = 3  # conflict tiles of 8×8 pixels
 # Triangles with |twice the area| below this times (W + H + largest |coordinate|)² are
 # slivers: rounding errors of the edge signs (~1e-15 relative) may reach their area.
 _SLIVER_RATIO = 1e-12
 # Pixels this far (px) outside the vertices' x or y range are still tested exactly.
 _BOX_MARGIN = 1e-6
-
-
-
-def band_buffers(band_height, width, raster_filter):
-    """Allocate the pixel state of one band (contents undefined; cleared per band).
-
-    Returns
-    -------
-    tuple of ndarray
-        ``acc`` (P, 3 or 4) float64, ``count`` (P,) int32, ``span`` (P or 0, 6) int16,
-        ``conflict`` (P or 0,) uint8 and ``conflict_tiles`` (tile rows, tile columns)
-        uint8, with ``P = band_height * width``.
-    """
-    pixels = band_height * width
-    filtering = raster_filter != FILTER_NONE
-    tile = 1 << TILE_SHIFT
-    return (
-        np.empty((pixels, N_FILTER_ACC_COLUMNS if filtering else N_AVERAGE_COLUMNS)),
-        np.empty(pixels, dtype=np.int32),
-        np.empty((pixels if filtering else 0, N_SPAN_COLUMNS), dtype=np.int16),
-        np.empty(pixels if filtering else 0, dtype=np.uint8),
-        np.empty(((band_height + tile - 1) // tile, (width + tile - 1) // tile),
-                 dtype=np.uint8),
-    )
 
 
 @njit(cache=True)
@@ -196,7 +163,7 @@ def project_band(grid, x, y, v, cell_row_low, cell_row_high, jump_limits, raster
                  conflict_buffer, conflict_tiles, image, counts):
     """Project the raster cloud into image rows ``[band_top, band_bottom)`` in place.
 
-    Clears the state buffers (from :func:`band_buffers`), rasterises, resolves conflicts
+    Clears the state buffers (from :func:`._pixel_state.band_buffers`), rasterises, resolves conflicts
     and writes the band's rows of `image` (H, W) float64 and `counts` (H, W) int32 (unless
     `counts` has no rows).
     Parameters are those of :func:`_rasterise_band`.

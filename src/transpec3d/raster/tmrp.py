@@ -16,11 +16,14 @@ exactly on a triangle edge.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from transpec3d.errors import TranspecError
-from transpec3d.raster import _tmrp_kernel
+from transpec3d.raster._aot import tmrp_kernels
 from transpec3d.raster._checks import check_points, check_shape
+from transpec3d.raster._pixel_state import FILTER_MAX, FILTER_MIN, FILTER_NONE, band_buffers
 
 RASTER_FILTERS = ("min", "max", "none")
 
@@ -92,8 +95,9 @@ def tmrp(
     Notes
     -----
     The image is rasterised in bands of rows on ``NUMBA_NUM_THREADS`` Python threads (by
-    default one per core; the numba kernel releases the GIL). The kernel's first call ever
-    compiles it (about 20 s); the machine code is cached beside the module afterwards.
+    default one per core; the kernel releases the GIL). ``make`` compiles the kernel ahead
+    of time (:mod:`._aot`); without that, its first call ever compiles it with numba's JIT
+    (about 20 s) and caches the machine code beside the module.
     """
     height, width = check_shape(shape)
     positions, values = check_points(positions, values)
@@ -104,8 +108,7 @@ def tmrp(
     grid = place_points_on_raster(raster_index, positions.shape[0])[2]
     jump_limits = _value_jump_limits(values, grid, max_value_jump, relative_value_jump)
 
-    filter_code = {"none": _tmrp_kernel.FILTER_NONE, "min": _tmrp_kernel.FILTER_MIN,
-                   "max": _tmrp_kernel.FILTER_MAX}[raster_filter]
+    filter_code = {"none": FILTER_NONE, "min": FILTER_MIN, "max": FILTER_MAX}[raster_filter]
     image = np.empty((height, width))
     counts = np.empty((height if return_counts else 0, width), dtype=np.int32)
     _project_bands(grid, positions[:, 0].copy(), positions[:, 1].copy(), values,
@@ -173,7 +176,7 @@ def place_points_on_raster(raster_index, n_points):
     raster_x = (index_x - low[0]).astype(np.int16)
     raster_y = (index_y - low[1]).astype(np.int16)
     grid = np.full((raster_height, raster_width), -1, dtype=np.int32)
-    duplicates, first = _tmrp_kernel.place_on_raster(raster_x, raster_y, grid)
+    duplicates, first = tmrp_kernels().place_on_raster(raster_x, raster_y, grid)
     if duplicates:
         rx, ry = index_x[first], index_y[first]
         raise TranspecError(
@@ -222,13 +225,14 @@ def _project_bands(grid, x, y, values, jump_limits, filter_code, image, counts):
     threads = max(1, min(_thread_count(), height // _MIN_BAND_HEIGHT))
     band_height = max(_MIN_BAND_HEIGHT, -(-height // (_BANDS_PER_THREAD * threads)))
     n_bands = -(-height // band_height)
-    cell_row_low, cell_row_high = _tmrp_kernel.cell_row_extents(grid, y)
+    kernels = tmrp_kernels()
+    cell_row_low, cell_row_high = kernels.cell_row_extents(grid, y)
 
     def run_worker(worker):
-        buffers = _tmrp_kernel.band_buffers(band_height, width, filter_code)
+        buffers = band_buffers(band_height, width, filter_code)
         for band in range(worker, n_bands, threads):
             top = band * band_height
-            _tmrp_kernel.project_band(grid, x, y, values, cell_row_low, cell_row_high,
+            kernels.project_band(grid, x, y, values, cell_row_low, cell_row_high,
                                       jump_limits, filter_code, top,
                                       min(height, top + band_height), *buffers, image,
                                       counts)
@@ -244,10 +248,17 @@ def _project_bands(grid, x, y, values, jump_limits, filter_code, image, counts):
 
 
 def _thread_count():
-    """Threads for the kernel: ``NUMBA_NUM_THREADS`` (default: the usable cores)."""
-    from numba import config
-
-    return config.NUMBA_NUM_THREADS
+    """Threads for the kernel: ``NUMBA_NUM_THREADS`` (default: the usable cores, as numba)."""
+    # Read here rather than from numba.config: importing numba costs 0.3 s.
+    setting = os.environ.get("NUMBA_NUM_THREADS", "").strip()
+    if setting:
+        try:
+            return max(1, int(setting))
+        except ValueError:
+            raise TranspecError(
+                f"NUMBA_NUM_THREADS must be a positive integer, got {setting!r}"
+            ) from None
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 def local_value_steps(values, grid):
