@@ -8,7 +8,8 @@ import pytest
 
 from transpec3d.raster import _aot
 
-CLOUD = Path(__file__).resolve().parents[2] / ".." / "shared" / "conformance" / "tmrp" / "cloud.ply"
+CONFORMANCE = Path(__file__).resolve().parents[2] / ".." / "shared" / "conformance" / "tmrp"
+CLOUD = CONFORMANCE / "cloud.ply"
 
 
 def test_stale_compiled_kernels_are_not_used(monkeypatch):

@@ -20,8 +20,10 @@ from pathlib import Path
 COMPILED_MODULE = "_tmrp_aot"
 # Exported kernels and their signatures (every array C-contiguous, as the callers pass).
 EXPORTS = {
-    "place_on_raster": "UniTuple(i8, 2)(i2[::1], i2[::1], i4[:, ::1])",
-    "cell_row_extents": "UniTuple(f8[::1], 2)(i4[:, ::1], f8[::1])",
+    "raster_bounds": "UniTuple(i8, 4)(i8[:, ::1])",
+    "place_on_raster": (
+        "UniTuple(i8, 2)(i8[:, ::1], i8, i8, f8[::1], i4[:, ::1], f8[::1], f8[::1])"
+    ),
     "project_band": (
         "void(i4[:, ::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], i8, i8,"
         " i8, f8[:, ::1], i4[::1], i2[:, ::1], u1[::1], u1[:, ::1], f8[:, ::1], i4[:, ::1])"
@@ -42,7 +44,7 @@ def source_digest():
 
 @functools.cache
 def tmrp_kernels():
-    """The module whose ``place_on_raster``, ``cell_row_extents``, ``project_band`` to use.
+    """The module whose ``raster_bounds``, ``place_on_raster``, ``project_band`` to use.
 
     Returns
     -------

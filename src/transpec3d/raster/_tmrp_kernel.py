@@ -21,9 +21,10 @@ Candidates of one pixel are produced in the reference program's order: raster ce
 row, and within a cell the triangles (TL,TR,BL), (TR,BL,BR), (BL,BR,TL), (BR,TL,TR).
 Rasterisation is per cell: each pixel of the cell's box is visited once and tested against
 the cell's triangles in that order, the eight distinct edge expressions of the four
-triangles evaluated once per pixel. An ordinary cell (four corners, inside the image, no
-sliver triangle, no value jump over the limit) tests all four triangles on its whole box;
-for the others each triangle keeps the reference's own box and skip rules. The edge
+triangles evaluated once per pixel. An ordinary cell (four corners, inside the image,
+convex, no sliver triangle, no value jump over the limit) tests all four triangles on the
+pixels of each row that lie in its quadrilateral (with a margin); for the others each
+triangle keeps the reference's own box and skip rules. The edge
 expressions are exactly the reference's, so pixels on triangle edges are decided
 identically; the barycentric weights use half the absolute cross products instead of the
 reference's Heron formula, which cancels to NaN on some edges.
@@ -62,11 +63,31 @@ from transpec3d.raster._pixel_state import (
 _SLIVER_RATIO = 1e-12
 # Pixels this far (px) outside the vertices' x or y range are still tested exactly.
 _BOX_MARGIN = 1e-6
+# Sides of a cell flatter than this (px of y) do not narrow its pixel rows: where they
+# cross a row is ill-conditioned.
+_FLAT_SIDE = 1e-3
 
 
 @njit(cache=True)
-def place_on_raster(raster_x, raster_y, grid):
-    """Write each point's index into `grid[raster_y, raster_x]` (grid pre-filled with -1).
+def raster_bounds(raster_index):
+    """Smallest and largest raster x and y of `raster_index` (N, 2) int64, N > 0."""
+    low_x = high_x = raster_index[0, 0]
+    low_y = high_y = raster_index[0, 1]
+    for i in range(1, raster_index.shape[0]):
+        low_x = min(low_x, raster_index[i, 0])
+        high_x = max(high_x, raster_index[i, 0])
+        low_y = min(low_y, raster_index[i, 1])
+        high_y = max(high_y, raster_index[i, 1])
+    return low_x, high_x, low_y, high_y
+
+
+@njit(cache=True)
+def place_on_raster(raster_index, low_x, low_y, y, grid, row_low, row_high):
+    """Write each point's index into `grid` (pre-filled with -1) at its raster index.
+
+    The grid is indexed relative to ``(low_x, low_y)``. Also narrows `row_low` and
+    `row_high` (per grid row, pre-filled with inf / -inf) to the image y range of the
+    points of each raster row.
 
     Returns
     -------
@@ -77,30 +98,18 @@ def place_on_raster(raster_x, raster_y, grid):
     """
     duplicates = 0
     first_duplicate = -1
-    for i in range(raster_x.shape[0]):
-        if grid[raster_y[i], raster_x[i]] >= 0:
+    for i in range(raster_index.shape[0]):
+        column = raster_index[i, 0] - low_x
+        row = raster_index[i, 1] - low_y
+        if grid[row, column] >= 0:
             if duplicates == 0:
                 first_duplicate = i
             duplicates += 1
         else:
-            grid[raster_y[i], raster_x[i]] = i
+            grid[row, column] = i
+            row_low[row] = min(row_low[row], y[i])
+            row_high[row] = max(row_high[row], y[i])
     return duplicates, first_duplicate
-
-
-@njit(cache=True)
-def cell_row_extents(grid, y):
-    """Smallest and largest image y of the points of each row of cells (inf/-inf: none)."""
-    rows = grid.shape[0] - 1
-    low = np.full(rows, np.inf)
-    high = np.full(rows, -np.inf)
-    for cy in range(rows):
-        for row in range(cy, cy + 2):
-            for cx in range(grid.shape[1]):
-                index = grid[row, cx]
-                if index >= 0:
-                    low[cy] = min(low[cy], y[index])
-                    high[cy] = max(high[cy], y[index])
-    return low, high
 
 
 @njit(cache=True, inline="always")
@@ -121,22 +130,18 @@ def _clamped_span(low, high, size):
 
 @njit(cache=True)
 def _is_sliver(x0, y0, x1, y1, x2, y2, magnitude):
-    twice_area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-    return abs(twice_area) <= _SLIVER_RATIO * magnitude * magnitude
+    return abs(_twice_area(x0, y0, x1, y1, x2, y2)) <= _SLIVER_RATIO * magnitude * magnitude
 
 
 @njit(cache=True)
 def _candidate(d01, d12, d20, v0, v1, v2):
-    """Candidate of triangle (0, 1, 2) at a pixel with edge signs d01, d12, d20.
+    """Candidate of triangle (0, 1, 2) at a pixel inside it or on it (:func:`_inside`).
 
-    Returns ``(found, value, weight, vertex)``; no candidate outside the triangle or for
-    a degenerate (collinear) one, which has no barycentric weights. The candidate takes
-    the raster index of `vertex` (0, 1 or 2), its heaviest vertex; ties go to the later.
+    `d01`, `d12`, `d20` are the pixel's edge signs. Returns ``(found, value, weight,
+    vertex)``; no candidate for a degenerate (collinear) triangle, which has no barycentric
+    weights. The candidate takes the raster index of `vertex` (0, 1 or 2), its heaviest
+    vertex; ties go to the later.
     """
-    has_negative = (d01 < 0.0) | (d12 < 0.0) | (d20 < 0.0)
-    has_positive = (d01 > 0.0) | (d12 > 0.0) | (d20 > 0.0)
-    if has_negative & has_positive:
-        return False, 0.0, 0.0, 0
     # Twice the areas of the sub-triangles opposite vertex 0, 1, 2.
     a0 = abs(d12)
     a1 = abs(d20)
@@ -144,16 +149,16 @@ def _candidate(d01, d12, d20, v0, v1, v2):
     total = a0 + a1 + a2
     if total == 0.0:
         return False, 0.0, 0.0, 0
+    # The heaviest vertex from the areas, before the division, so that the raster index
+    # (and what depends on it) need not wait for the division.
+    vertex, largest = 0, a0
+    if a1 >= largest:
+        vertex, largest = 1, a1
+    if a2 >= largest:
+        vertex, largest = 2, a2
     inverse_total = 1.0 / total
-    w0 = a0 * inverse_total
-    w1 = a1 * inverse_total
-    w2 = a2 * inverse_total
-    value = v0 * w0 + v1 * w1 + v2 * w2
-    vertex, weight = 0, w0
-    if w1 >= weight:
-        vertex, weight = 1, w1
-    if w2 >= weight:
-        vertex, weight = 2, w2
+    value = v0 * (a0 * inverse_total) + v1 * (a1 * inverse_total) + v2 * (a2 * inverse_total)
+    weight = largest * inverse_total
     return True, value, weight, vertex
 
 
@@ -163,9 +168,9 @@ def project_band(grid, x, y, v, cell_row_low, cell_row_high, jump_limits, raster
                  conflict_buffer, conflict_tiles, image, counts):
     """Project the raster cloud into image rows ``[band_top, band_bottom)`` in place.
 
-    Clears the state buffers (from :func:`._pixel_state.band_buffers`), rasterises, resolves conflicts
-    and writes the band's rows of `image` (H, W) float64 and `counts` (H, W) int32 (unless
-    `counts` has no rows).
+    Clears the state buffers (from :func:`._pixel_state.band_buffers`), rasterises,
+    resolves conflicts and writes the band's rows of `image` (H, W) float64 and `counts`
+    (H, W) int32 (unless `counts` has no rows).
     Parameters are those of :func:`_rasterise_band`.
     """
     height, width = image.shape
@@ -231,15 +236,14 @@ def _rasterise_band(
     # counting per call (even inlined), which dominated the run time.
     #
     # The present corners of a cell fill slots 0.. in TL, TR, BL, BR order; triangle t of a
-    # full cell is slots (t, t+1, t+2) mod 4, so its edges (a→b, pivot b, as the
-    # reference evaluates them) are forward[t], forward[t+1] and back[t] below.
+    # full cell is slots (t, t+1, t+2) mod 4, so its edges (a→b, pivot b, as the reference
+    # evaluates them) are f[t], f[t+1] and g[t] below (f[k]: slot k → k+1, g[k]: slot
+    # k+2 → k).
     corner_x = np.empty(4)
     corner_y = np.empty(4)
     corner_v = np.empty(4)
     corner_rx = np.empty(4, dtype=np.int64)
     corner_ry = np.empty(4, dtype=np.int64)
-    forward = np.empty(4)  # edge slot k → k+1
-    back = np.empty(4)  # edge slot k+2 → k
     # Per triangle to rasterise: pixel box (first x, last x, first y, last y; image rows),
     # checked only when the cell is not ordinary.
     triangle_box = np.empty((4, 4), dtype=np.int64)
@@ -272,18 +276,26 @@ def _rasterise_band(
                 # Slot 3 only feeds edges of triangles 1-3, which are off: keep it finite.
                 corner_x[3] = corner_x[0]
                 corner_y[3] = corner_y[0]
+                corner_v[3] = corner_v[0]
             # The corners as scalars: the compiler then keeps them in registers and hoists
             # the edges' row-constant terms (stores into the state arrays might alias).
             x0, x1, x2, x3 = corner_x[0], corner_x[1], corner_x[2], corner_x[3]
             y0, y1, y2, y3 = corner_y[0], corner_y[1], corner_y[2], corner_y[3]
+            v0, v1, v2, v3 = corner_v[0], corner_v[1], corner_v[2], corner_v[3]
             cell_low_x, cell_high_x = min(x0, x1, x2, x3), max(x0, x1, x2, x3)
             cell_low_y, cell_high_y = min(y0, y1, y2, y3), max(y0, y1, y2, y3)
+            # Every triangle's pixels lie in the cell's box, widened to whole pixels.
+            if cell_high_y < band_top - 1 or cell_low_y > band_bottom:
+                continue
+            if conflict_pass and not _box_touches_marked_tile(
+                    conflict_tiles, cell_low_x, cell_high_x, cell_low_y, cell_high_y, width,
+                    band_top, band_bottom):
+                continue
             triangles_on = 0  # bit t: rasterise triangle t
             ordinary = present == 4 and _is_ordinary_cell(
                 x0, y0, x1, y1, x2, y2, x3, y3, cell_low_x, cell_high_x, cell_low_y,
                 cell_high_y, width, height,
-                max(corner_v[0], corner_v[1], corner_v[2], corner_v[3])
-                - min(corner_v[0], corner_v[1], corner_v[2], corner_v[3]) <= jump_limits[cy, cx],
+                max(v0, v1, v2, v3) - min(v0, v1, v2, v3) <= jump_limits[cy, cx],
             )
             if ordinary:
                 # All four triangles on the whole box of the cell: pixels outside a
@@ -293,6 +305,7 @@ def _rasterise_band(
                 last_x = math.floor(cell_high_x + _BOX_MARGIN)
                 first_y = math.ceil(cell_low_y - _BOX_MARGIN)
                 last_y = math.floor(cell_high_y + _BOX_MARGIN)
+                orientation = 1.0 if _twice_area(x0, y0, x1, y1, x2, y2) > 0.0 else -1.0
             else:
                 # Four corners: both diagonals, four overlapping triangles. Three: one
                 # triangle of the present corners in TL, TR, BL, BR order (the compaction
@@ -340,47 +353,57 @@ def _rasterise_band(
                     continue
             first_y = max(first_y, band_top)
             last_y = min(last_y, band_bottom - 1)
-            if first_y > last_y:
-                continue
-            if conflict_pass:
-                # Only cells whose box reaches a marked tile of the band matter.
-                touches = False
-                for tile_y in range((first_y - band_top) >> TILE_SHIFT,
-                                    ((last_y - band_top) >> TILE_SHIFT) + 1):
-                    for tile_x in range(first_x >> TILE_SHIFT, (last_x >> TILE_SHIFT) + 1):
-                        touches |= conflict_tiles[tile_y, tile_x] != 0
-                if not touches:
-                    continue
             # Pixel by pixel, each tested against the triangles in the reference's order.
             for py_int in range(first_y, last_y + 1):
                 py = float(py_int)
                 row = (py_int - band_top) * width
-                for px_int in range(first_x, last_x + 1):
+                row_first_x, row_last_x = first_x, last_x
+                if ordinary:
+                    # A convex cell: its triangles lie in the quadrilateral, so only the
+                    # pixels of the row inside it (with a margin) can be candidates.
+                    low, high = float(first_x), float(last_x)
+                    low, high = _clip_to_side(low, high, x0, y0, x1, y1, orientation, py)
+                    low, high = _clip_to_side(low, high, x1, y1, x3, y3, orientation, py)
+                    low, high = _clip_to_side(low, high, x3, y3, x2, y2, orientation, py)
+                    low, high = _clip_to_side(low, high, x2, y2, x0, y0, orientation, py)
+                    if low > high + 2.0 * _BOX_MARGIN:
+                        continue
+                    row_first_x = max(first_x, math.ceil(low - _BOX_MARGIN))
+                    row_last_x = min(last_x, math.floor(high + _BOX_MARGIN))
+                for px_int in range(row_first_x, row_last_x + 1):
                     pixel = row + px_int
                     if conflict_pass and conflict[pixel] == 0:
                         continue
                     px = float(px_int)
-                    forward[0] = _edge_sign(px, py, x0, y0, x1, y1)
-                    forward[1] = _edge_sign(px, py, x1, y1, x2, y2)
-                    forward[2] = _edge_sign(px, py, x2, y2, x3, y3)
-                    forward[3] = _edge_sign(px, py, x3, y3, x0, y0)
-                    back[0] = _edge_sign(px, py, x2, y2, x0, y0)
-                    back[1] = _edge_sign(px, py, x3, y3, x1, y1)
-                    back[2] = _edge_sign(px, py, x0, y0, x2, y2)
-                    back[3] = _edge_sign(px, py, x1, y1, x3, y3)
-                    for triangle in range(4):
-                        if not (triangles_on >> triangle) & 1:
-                            continue
+                    f0 = _edge_sign(px, py, x0, y0, x1, y1)
+                    f1 = _edge_sign(px, py, x1, y1, x2, y2)
+                    f2 = _edge_sign(px, py, x2, y2, x3, y3)
+                    f3 = _edge_sign(px, py, x3, y3, x0, y0)
+                    g0 = _edge_sign(px, py, x2, y2, x0, y0)
+                    g1 = _edge_sign(px, py, x3, y3, x1, y1)
+                    g2 = _edge_sign(px, py, x0, y0, x2, y2)
+                    g3 = _edge_sign(px, py, x1, y1, x3, y3)
+                    inside = triangles_on & (
+                        _inside(f0, f1, g0) | (_inside(f1, f2, g1) << 1)
+                        | (_inside(f2, f3, g2) << 2) | (_inside(f3, f0, g3) << 3)
+                    )
+                    while inside:
+                        triangle = _lowest_bit(inside)
+                        inside &= inside - 1
                         if not ordinary and (px_int < triangle_box[triangle, 0]
                                              or px_int > triangle_box[triangle, 1]
                                              or py_int < triangle_box[triangle, 2]
                                              or py_int > triangle_box[triangle, 3]):
                             continue
-                        k1, k2 = (triangle + 1) & 3, (triangle + 2) & 3
-                        found, value, weight, vertex = _candidate(
-                            forward[triangle], forward[k1], back[triangle],
-                            corner_v[triangle], corner_v[k1], corner_v[k2],
-                        )
+                        if triangle == 0:
+                            d01, d12, d20, va, vb, vc = f0, f1, g0, v0, v1, v2
+                        elif triangle == 1:
+                            d01, d12, d20, va, vb, vc = f1, f2, g1, v1, v2, v3
+                        elif triangle == 2:
+                            d01, d12, d20, va, vb, vc = f2, f3, g2, v2, v3, v0
+                        else:
+                            d01, d12, d20, va, vb, vc = f3, f0, g3, v3, v0, v1
+                        found, value, weight, vertex = _candidate(d01, d12, d20, va, vb, vc)
                         if not found:
                             continue
                         k = (triangle + vertex) & 3
@@ -425,24 +448,85 @@ def _rasterise_band(
                         span[pixel, HIGH_RY] = max(span[pixel, HIGH_RY], ry)
 
 
+@njit(cache=True, inline="always")
+def _inside(d01, d12, d20):
+    """1 if the edge signs put the pixel inside or on the triangle (no mixed signs)."""
+    return int((min(d01, d12, d20) >= 0.0) | (max(d01, d12, d20) <= 0.0))
+
+
+@njit(cache=True, inline="always")
+def _lowest_bit(bits):
+    """Index of the lowest set bit of a 4-bit mask (not 0)."""
+    if bits & 1:
+        return 0
+    if bits & 2:
+        return 1
+    if bits & 4:
+        return 2
+    return 3
+
+
+@njit(cache=True, inline="always")
+def _twice_area(x0, y0, x1, y1, x2, y2):
+    return (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+
+
+@njit(cache=True, inline="always")
+def _clip_to_side(low, high, ax, ay, bx, by, orientation, py):
+    """Narrow ``[low, high]`` to the x of row `py` on the inner side of the side a → b.
+
+    `orientation` is the sign of the convex polygon's twice area; inside,
+    ``orientation * cross(b - a, p - a) >= 0``. A nearly horizontal side is not used
+    (its crossing is ill-conditioned), so the result is a superset either way.
+    """
+    dy = by - ay
+    if abs(dy) <= _FLAT_SIDE:
+        return low, high
+    crossing = ax + (bx - ax) * (py - ay) / dy
+    if orientation * dy > 0.0:
+        return low, min(high, crossing)
+    return max(low, crossing), high
+
+
+@njit(cache=True)
+def _box_touches_marked_tile(conflict_tiles, low_x, high_x, low_y, high_y, width, band_top,
+                             band_bottom):
+    """Does the pixel box ``[floor(low), ceil(high)]`` reach a marked tile of the band?"""
+    first_x, last_x = _clamped_span(low_x, high_x, width)
+    first_y = max(math.floor(max(low_y, band_top)), band_top)
+    last_y = min(math.ceil(min(high_y, band_bottom - 1)), band_bottom - 1)
+    for tile_y in range((first_y - band_top) >> TILE_SHIFT,
+                        ((last_y - band_top) >> TILE_SHIFT) + 1):
+        for tile_x in range(first_x >> TILE_SHIFT, (last_x >> TILE_SHIFT) + 1):
+            if conflict_tiles[tile_y, tile_x]:
+                return True
+    return False
+
+
 @njit(cache=True)
 def _is_ordinary_cell(x0, y0, x1, y1, x2, y2, x3, y3, low_x, high_x, low_y, high_y, width,
                       height, values_within_jump_limit):
     """Can a four-corner cell (TL, TR, BL, BR) take all four triangles on its whole box?
 
     Yes when it lies inside the image (no clamping, so no triangle is skipped for a
-    zero-wide box), has no sliver triangle and its corner values lie within the jump limit.
+    zero-wide box), is convex (so its triangles lie in the quadrilateral TL, TR, BR, BL),
+    has no sliver triangle and its corner values lie within the jump limit.
     Scalar arguments only: arrays would cost reference counting per cell.
     """
     if not (values_within_jump_limit and low_x >= 0.0 and high_x <= width - 1.0
             and low_y >= 0.0 and high_y <= height - 1.0):
         return False
+    # Triangles (TL,TR,BL) and (BR,TL,TR) turn one way, (TR,BL,BR) and (BL,BR,TL) the
+    # other, exactly when the quadrilateral is convex.
+    area0 = _twice_area(x0, y0, x1, y1, x2, y2)
+    area1 = _twice_area(x1, y1, x2, y2, x3, y3)
+    area2 = _twice_area(x2, y2, x3, y3, x0, y0)
+    area3 = _twice_area(x3, y3, x0, y0, x1, y1)
+    if not (area0 * area3 > 0.0 and area1 * area2 > 0.0 and area0 * area1 < 0.0):
+        return False
     # The cell's magnitude bounds each triangle's, so this sliver test is the stricter.
-    magnitude = width + height + max(high_x, high_y)
-    return not (_is_sliver(x0, y0, x1, y1, x2, y2, magnitude)
-                or _is_sliver(x1, y1, x2, y2, x3, y3, magnitude)
-                or _is_sliver(x2, y2, x3, y3, x0, y0, magnitude)
-                or _is_sliver(x3, y3, x0, y0, x1, y1, magnitude))
+    limit = _SLIVER_RATIO * (width + height + max(high_x, high_y)) ** 2
+    return min(abs(area0), abs(area1), abs(area2), abs(area3)) > limit
 
 
 @njit(cache=True)

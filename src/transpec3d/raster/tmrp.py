@@ -105,36 +105,40 @@ def tmrp(
         raise TranspecError(
             f"unknown raster filter {raster_filter!r}; use one of {', '.join(RASTER_FILTERS)}"
         )
-    grid = place_points_on_raster(raster_index, positions.shape[0])[2]
+    x, y = positions[:, 0].copy(), positions[:, 1].copy()
+    grid, cell_row_low, cell_row_high = place_points_on_raster(raster_index, y)
     jump_limits = _value_jump_limits(values, grid, max_value_jump, relative_value_jump)
 
     filter_code = {"none": FILTER_NONE, "min": FILTER_MIN, "max": FILTER_MAX}[raster_filter]
     image = np.empty((height, width))
     counts = np.empty((height if return_counts else 0, width), dtype=np.int32)
-    _project_bands(grid, positions[:, 0].copy(), positions[:, 1].copy(), values,
-                   jump_limits, filter_code, image, counts)
+    _project_bands(grid, x, y, values, cell_row_low, cell_row_high, jump_limits,
+                   filter_code, image, counts)
     if return_counts:
         return image, counts
     return image
 
 
-def place_points_on_raster(raster_index, n_points):
+def place_points_on_raster(raster_index, y):
     """Validate raster indices and build the dense raster grid.
 
     Parameters
     ----------
     raster_index : array_like, shape (N, 2)
         Raster index ``(rx, ry)`` per point, integers (or integer-valued floats).
-    n_points : int
-        Expected N.
+    y : ndarray, shape (N,), float64
+        Image y of each point (px), for the extent of each row of cells.
 
     Returns
     -------
-    raster_x, raster_y : ndarray, shape (N,), int16
-        Indices relative to the raster's minimum corner.
     grid : ndarray, shape (RH, RW), int32
-        Point index at each raster position, -1 where there is none.
+        Point index at each raster position (relative to the raster's minimum corner),
+        -1 where there is none.
+    cell_row_low, cell_row_high : ndarray, shape (RH-1,), float64
+        Smallest and largest image y of the points of each row of cells (inf / -inf:
+        none).
     """
+    n_points = y.shape[0]
     index = np.asarray(raster_index)
     if index.ndim != 2 or index.shape != (n_points, 2):
         raise TranspecError(f"raster index must have shape ({n_points}, 2), got {index.shape}")
@@ -151,12 +155,11 @@ def place_points_on_raster(raster_index, n_points):
     if n_points == 0:
         raise TranspecError("raster interpolation needs at least 2 raster columns and 2 rows; "
                             "the cloud is empty")
-    # Per column: reductions along axis 0 of an (N, 2) array are several times slower.
-    index_x = index[:, 0].astype(np.int64)
-    index_y = index[:, 1].astype(np.int64)
-    low = (int(index_x.min()), int(index_y.min()))
-    raster_width = int(index_x.max()) - low[0] + 1
-    raster_height = int(index_y.max()) - low[1] + 1
+    index = np.ascontiguousarray(index, dtype=np.int64)
+    kernels = tmrp_kernels()
+    low_x, high_x, low_y, high_y = kernels.raster_bounds(index)
+    raster_width = high_x - low_x + 1
+    raster_height = high_y - low_y + 1
     if raster_width < 2 or raster_height < 2:
         raise TranspecError(
             "raster interpolation needs at least 2 raster columns and 2 rows, got "
@@ -173,17 +176,18 @@ def place_points_on_raster(raster_index, n_points):
             f"raster indices span {raster_width}x{raster_height} cells for only {n_points} "
             "points; is the raster property the right one?"
         )
-    raster_x = (index_x - low[0]).astype(np.int16)
-    raster_y = (index_y - low[1]).astype(np.int16)
     grid = np.full((raster_height, raster_width), -1, dtype=np.int32)
-    duplicates, first = tmrp_kernels().place_on_raster(raster_x, raster_y, grid)
+    row_low = np.full(raster_height, np.inf)
+    row_high = np.full(raster_height, -np.inf)
+    duplicates, first = kernels.place_on_raster(index, low_x, low_y, y, grid, row_low,
+                                                row_high)
     if duplicates:
-        rx, ry = index_x[first], index_y[first]
+        rx, ry = index[first]
         raise TranspecError(
             f"{duplicates} point(s) reuse a raster index already taken "
             f"(first: point {first} at raster index {rx}x{ry})"
         )
-    return raster_x, raster_y, grid
+    return grid, np.minimum(row_low[:-1], row_low[1:]), np.maximum(row_high[:-1], row_high[1:])
 
 
 def typical_value_step(values, grid):
@@ -214,7 +218,8 @@ def _values_on_raster(values, grid):
     return np.where(grid >= 0, values[np.maximum(grid, 0)], np.nan)
 
 
-def _project_bands(grid, x, y, values, jump_limits, filter_code, image, counts):
+def _project_bands(grid, x, y, values, cell_row_low, cell_row_high, jump_limits, filter_code,
+                   image, counts):
     """Run the band kernel over all bands of `image` and `counts`, on several threads.
 
     Worker ``t`` of ``T`` takes bands ``t, t + T, …`` and reuses one band's state for
@@ -226,7 +231,6 @@ def _project_bands(grid, x, y, values, jump_limits, filter_code, image, counts):
     band_height = max(_MIN_BAND_HEIGHT, -(-height // (_BANDS_PER_THREAD * threads)))
     n_bands = -(-height // band_height)
     kernels = tmrp_kernels()
-    cell_row_low, cell_row_high = kernels.cell_row_extents(grid, y)
 
     def run_worker(worker):
         buffers = band_buffers(band_height, width, filter_code)
@@ -258,7 +262,9 @@ def _thread_count():
             raise TranspecError(
                 f"NUMBA_NUM_THREADS must be a positive integer, got {setting!r}"
             ) from None
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
 
 
 def local_value_steps(values, grid):
