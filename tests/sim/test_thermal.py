@@ -1,4 +1,4 @@
-"""Sensor1 thermal scans: noise along the ray, metal and thin film, raster indices, dropouts."""
+"""Sensor1 thermal scans: noise along the ray, gaps on metal and thin film, raster indices."""
 
 import copy
 
@@ -64,21 +64,31 @@ def test_raster_indices_are_the_pixels_of_the_clean_points():
     assert scan.ply_columns()["raster_x"].dtype == np.int32
 
 
-def test_metal_gives_no_points_and_thin_film_is_seen_through():
+def test_metal_and_thin_film_leave_gaps():
     metal = scan_scene(scene_of(place("obj_022", 0, 0)), RIG, CONFIG, np.random.default_rng(0))
     assert not np.any(metal.instance == 1) and len(metal.points) > 0  # background only
-    # the PET foil (obj_026) stands in front of the cardboard box: sensor1 sees the box
+    # the PET foil (obj_026) stands in front of the cardboard box: no point on the foil,
+    # and none on the box where the foil is in the way
     toward_sensor = -RIG.T_wcs_to_gt[2, :3]  # gt z axis (optical axis) in wcs, reversed
     foil_xy = 30.0 * toward_sensor[:2] / np.linalg.norm(toward_sensor[:2])
     scene = scene_of(place("obj_026", *foil_xy), place("obj_027", 0, 0))
-    with_film = scan_scene(scene, RIG, CONFIG, np.random.default_rng(0))
-    alone = scan_scene(scene_of(place("obj_027", 0, 0)), RIG, CONFIG, np.random.default_rng(0))
+    config = config_with(dropout_fraction=0.0)
+    with_film = scan_scene(scene, RIG, config, np.random.default_rng(0))
+    alone = scan_scene(scene_of(place("obj_027", 0, 0)), RIG, config, np.random.default_rng(0))
     assert not np.any(with_film.instance == 1)
     rays = camera_rays(RIG.sensor1.K, None, RIG.sensor1.raster_size,
                        invert_transform(RIG.T_wcs_to_gt), rectified_R=np.eye(3))
     opaque_view = cast_rays(pack_scene(scene, 0.0, RIG), *rays)
-    assert np.count_nonzero(opaque_view.instance == 1) > 500  # the foil does hide the box
-    assert np.count_nonzero(with_film.instance == 2) == np.count_nonzero(alone.instance == 1)
+    behind_foil = opaque_view.instance == 1
+    width = RIG.sensor1.raster_size[0]
+    box_alone = np.zeros_like(behind_foil)
+    box_alone[alone.raster_y * width + alone.raster_x] = alone.instance == 1
+    assert np.count_nonzero(box_alone & behind_foil) > 500  # the foil does hide the box
+    measured = np.zeros_like(behind_foil)
+    measured[with_film.raster_y * width + with_film.raster_x] = True
+    assert not np.any(measured & behind_foil)
+    assert np.count_nonzero(with_film.instance == 2) <= np.count_nonzero(box_alone
+                                                                          & ~behind_foil)
 
 
 def test_dropouts_and_second_camera_visibility():

@@ -48,6 +48,7 @@ def capture_description(config: dict, rig, scans: SpecimenScans) -> dict:
         "format_version": CAPTURE_FORMAT_VERSION,
         "rig_name": config["rig_name"],
         "measuring_volume_wcs": {"min": centre - size / 2, "max": centre + size / 2},
+        "sensor1": {"base_mm": float(config["sensor1"]["base_mm"])},
         "background": {"plane_wcs": [*normal, -float(normal @ point)],
                        "tolerance_mm": BACKGROUND_TOLERANCE_MM},
         "specimens": {

@@ -1,12 +1,21 @@
 """Sensor1, the thermal 3D reference sensor: its point cloud of a scene at table angle 0.
 
 One ray per pixel centre of sensor1's rectified left camera raster (the gt frame); a pixel
-gives a point where its ray first meets a thermally visible surface. Every object is opaque
-at the sensor's wavelengths except thin film, which transmits the 10.6 µm laser, so the
-ray passes through it; metal stops the ray but yields no point (the heat flows away). With
-``require_both_views`` a point also needs a free line of sight to the sensor's right camera
-(at ``(base, 0, 0)`` in gt). Points get Gaussian noise along the viewing ray and random
-dropouts, and keep their raster index (``raster_x``, ``raster_y``).
+gives a point where its ray first meets a thermally visible surface. Metal and thin film
+stop the ray without a point — they leave gaps (DESIGN.md §5):
+
+* metal conducts the laser's heat away before the cameras see it;
+* thin film transmits most of the 10.6 µm laser, so it is barely heated itself, but it
+  does not make what lies behind it measurable either: the MWIR cameras would see the spot
+  behind only through the film (polymer films absorb in 3–5 µm, at the C–H band near
+  3.4 µm), blurred and overlaid with the film's own faint, spreading heat pattern, so the
+  fringe sequences of the two cameras no longer correlate and the sensor rejects the pixel,
+  as it rejects every pixel whose signal is no single heated surface.
+
+With ``require_both_views`` a point also needs a free line of sight to the sensor's right
+camera (at ``(base, 0, 0)`` in gt); metal and film block it. Points get Gaussian noise
+along the viewing ray and random dropouts, and keep their raster index (``raster_x``,
+``raster_y``).
 """
 
 from __future__ import annotations
@@ -19,10 +28,8 @@ from transpec3d.geometry.transform import apply_transform, invert_transform
 from transpec3d.sim.scene import MATERIAL_CODES, Scene
 from transpec3d.sim.trace import camera_rays, cast_rays, pack_scene
 
-#: Material codes sensor1's rays pass through.
-THERMALLY_TRANSPARENT = (MATERIAL_CODES["thin_film"],)
 #: Material codes that stop the rays without giving a point.
-THERMALLY_BLIND = (MATERIAL_CODES["metal"],)
+THERMALLY_BLIND = (MATERIAL_CODES["metal"], MATERIAL_CODES["thin_film"])
 _SHADOW_EPSILON_MM = 1e-3
 
 
@@ -80,7 +87,7 @@ def scan_packed(packed, rig, config: dict, rng: np.random.Generator) -> ThermalS
     T_gt_to_wcs = invert_transform(rig.T_wcs_to_gt)
     origins, directions = camera_rays(rig.sensor1.K, None, (width, height), T_gt_to_wcs,
                                       rectified_R=np.eye(3))
-    hits = cast_rays(packed, origins, directions, opaque_skip_codes=THERMALLY_TRANSPARENT)
+    hits = cast_rays(packed, origins, directions)
     keep = hits.valid & ~np.isin(hits.code, THERMALLY_BLIND)
     if s1["require_both_views"]:
         keep[keep] = _visible_from(packed, hits.points[keep],
@@ -100,9 +107,8 @@ def scan_packed(packed, rig, config: dict, rng: np.random.Generator) -> ThermalS
 
 
 def _visible_from(packed, points: np.ndarray, eye: np.ndarray) -> np.ndarray:
-    """Boolean (N,): nothing opaque to sensor1 lies between each point and `eye` (wcs)."""
+    """Boolean (N,): no surface lies between each point and `eye` (wcs)."""
     towards = eye - points
     distance = np.linalg.norm(towards, axis=1)
-    hits = cast_rays(packed, points, towards, t_min=_SHADOW_EPSILON_MM,
-                     opaque_skip_codes=THERMALLY_TRANSPARENT)
+    hits = cast_rays(packed, points, towards, t_min=_SHADOW_EPSILON_MM)
     return hits.t >= distance - _SHADOW_EPSILON_MM

@@ -205,8 +205,8 @@ def cast_rays(packed: PackedScene, origins: np.ndarray, directions: np.ndarray, 
     t_min : float
         Ignore hits closer than this (mm).
     opaque_skip_codes : iterable of int
-        Material codes whose surfaces the rays pass through unseen (sensor1 passes
-        through thin film, code 6).
+        Material codes whose surfaces the rays pass through unseen (sensor2's projected
+        pattern is seen through thin film, code 6).
 
     Returns
     -------
