@@ -227,3 +227,18 @@ def test_bad_inputs_name_the_file(tmp_path, rig):
         save_yaml(capture / "capture.yaml", {"format_version": 1})
         os.remove(capture / "scenes" / "scene_000" / "sensor2" / "right_00.png")
         annotate_capture(capture, rig_path, tmp_path / "dataset", workers=1)
+
+
+def test_sensor1_base_from_capture_yaml_goes_into_the_manifest(tmp_path, rig):
+    capture = sc.make_capture(tmp_path / "capture", rig, 1, 1)
+    rig_path = sc.save_test_rig(tmp_path / "rig.yaml", rig)
+    config = load_yaml(capture / "capture.yaml")
+    config["sensor1"] = {"base_mm": 211.0}
+    save_yaml(capture / "capture.yaml", config)
+    result = annotate_capture(capture, rig_path, tmp_path / "dataset", workers=1)
+    assert result.parameters["sensor1_base_mm"] == 211.0
+    assert result.parameters["mask_unmeasured_occluders"] is True
+    config["sensor1"] = {"base_mm": -1.0}
+    save_yaml(capture / "capture.yaml", config)
+    with pytest.raises(InputError, match="sensor1.base_mm"):
+        annotate_capture(capture, rig_path, tmp_path / "dataset", workers=1)

@@ -25,11 +25,16 @@ from transpec3d.cli import cli
 @click.option("--fill/--no-fill", "background_fill", default=False, show_default=True,
               help="Fill pixels without ground truth from sensor2_cloud.ply (marked in fill0.png).")
 @click.option("--no-mono", is_flag=True, help="Skip camera3's depth ground truth.")
+@click.option("--mask-occluders/--keep-occluded", "mask_unmeasured_occluders", default=True,
+              show_default=True,
+              help="Leave out points that a surface sensor1 cannot measure (metal, thin film) "
+                   "may hide from a camera.")
 @click.option("--class-masks", type=click.Path(file_okay=False),
               help="Folder with <scene id>/materials.png, copied to materials0.png.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def annotate_command(capture, rig_path, out, workers, raster_filter, max_value_jump,
-                     relative_value_jump, background, background_fill, no_mono, class_masks, quiet):
+                     relative_value_jump, background, background_fill, no_mono,
+                     mask_unmeasured_occluders, class_masks, quiet):
     """Annotate every scene of CAPTURE into the data set OUT (resumable)."""
     from rich.console import Console
     from rich.progress import Progress
@@ -39,7 +44,7 @@ def annotate_command(capture, rig_path, out, workers, raster_filter, max_value_j
     console = Console(stderr=True)
     params = dict(raster_filter=raster_filter, max_value_jump=max_value_jump,
                   relative_value_jump=relative_value_jump, background_fill=background_fill,
-                  mono=not no_mono)
+                  mono=not no_mono, mask_unmeasured_occluders=mask_unmeasured_occluders)
     with Progress(console=console, disable=quiet, transient=True) as bar:
         task = bar.add_task("annotating", total=None)
 

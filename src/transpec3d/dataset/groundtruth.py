@@ -8,9 +8,11 @@ executor later, can run scenes anywhere. Steps (DESIGN.md §4.5–4.8):
    measuring volume and in front of the background plane (:mod:`transpec3d.rig.background`);
 2. carry them into sensor2's rectified left camera at the scene's table angle,
    ``T_gt_to_s_rect(α)``, project with P1 and P2; a point with negative disparity is dropped;
-3. TMRP with the ``max`` filter (nearest surface wins) into the rectified left image at
+3. drop, per view, the points that a surface sensor1 could not measure (metal, thin film)
+   may hide from that camera (:mod:`transpec3d.dataset.occlusion`);
+4. TMRP with the ``max`` filter (nearest surface wins) into the rectified left image at
    ``(x_l, y)`` and into the right image at ``(x_r, y)``, both valued with the disparity;
-4. rectify the raw image pair of every lighting (one ground truth serves them all).
+5. rectify the raw image pair of every lighting (one ground truth serves them all).
 
 Options: background fill from sensor2's active-stereo cloud where the ground truth is empty
 (marked in ``fill``), the mono variant (depth for camera3), the TMRP discontinuity limits,
@@ -27,6 +29,7 @@ import cv2
 import numpy as np
 
 from transpec3d.dataset.layout import MiddleburyCalib
+from transpec3d.dataset.occlusion import hidden_by_unmeasured, sensor1_coverage
 from transpec3d.errors import TranspecError
 from transpec3d.geometry.transform import apply_transform, invert_transform
 from transpec3d.raster.tmrp import tmrp
@@ -72,6 +75,16 @@ class AnnotateParams:
         two raster cells around each one.
     dropout_max_spread_mm : float
         Largest spread of the four neighbours (mm) for a repair.
+    mask_unmeasured_occluders : bool
+        Leave out of each view the points whose sight line to its camera passes where
+        sensor1 left room for a surface it could not measure (see
+        :mod:`transpec3d.dataset.occlusion`).
+    occluder_margin_mm : float
+        Sight lines are tested from this far from their point, and only more than this in
+        front of what sensor1's right camera saw (mm).
+    occluder_min_gap_px : int
+        sensor1 gaps that a square of this many raster pixels does not fit into (dropouts)
+        leave no room for an occluder.
     seed : int
         Seed of the RANSAC background-plane search.
     """
@@ -85,6 +98,9 @@ class AnnotateParams:
     mono: bool = True
     repair_dropouts: bool = True
     dropout_max_spread_mm: float = 1.0
+    mask_unmeasured_occluders: bool = True
+    occluder_margin_mm: float = 1.0
+    occluder_min_gap_px: int = 3
     seed: int = 0
 
     def to_dict(self) -> dict:
@@ -113,6 +129,9 @@ class SceneInputs:
     background : BackgroundSpec
     volume_wcs : tuple (ndarray (3,), ndarray (3,)) or None
         Measuring volume ``(min, max)`` in wcs (mm); None keeps every point.
+    sensor1_base_mm : float or None
+        Base distance of sensor1's rectified stereo pair (mm), when known: its right camera
+        then bounds where unmeasured surfaces can be.
     objects, category : list, dict
         Scene description for the manifest.
     sensor2_cloud_s : ndarray (M, 3) or None
@@ -131,6 +150,7 @@ class SceneInputs:
     raster_index: np.ndarray
     background: BackgroundSpec = field(default_factory=BackgroundSpec)
     volume_wcs: tuple | None = None
+    sensor1_base_mm: float | None = None
     objects: list = field(default_factory=list)
     category: dict | None = None
     sensor2_cloud_s: np.ndarray | None = None
@@ -219,8 +239,8 @@ def annotate_scene(inputs: SceneInputs, rig: Rig, params: AnnotateParams = Annot
     stats: dict = {"points_sensor1": int(len(inputs.points_gt)), "seconds": times}
     clock = time.perf_counter()
 
-    keep = object_points_mask(inputs.points_gt, rig, inputs.background, inputs.volume_wcs,
-                              seed=params.seed)
+    keep, plane = object_points_mask(inputs.points_gt, rig, inputs.background,
+                                     inputs.volume_wcs, seed=params.seed)
     points_gt = inputs.points_gt[keep]
     raster_index = inputs.raster_index[keep]
     stats["points_objects"] = int(keep.sum())
@@ -237,12 +257,19 @@ def annotate_scene(inputs: SceneInputs, rig: Rig, params: AnnotateParams = Annot
     times["transform"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    disparity0 = _rasterise(np.column_stack([x_left, y])[valid], disparity[valid],
-                            raster_index[valid], (height, width), params)
+    unhidden = occluder_masks(inputs, points_gt, plane, rig, params)
+    left, right = valid & unhidden["left"], valid & unhidden["right"]
+    stats["points_hidden_left"] = int(np.count_nonzero(valid & ~left))
+    stats["points_hidden_right"] = int(np.count_nonzero(valid & ~right))
+    times["occluders"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    disparity0 = _rasterise(np.column_stack([x_left, y])[left], disparity[left],
+                            raster_index[left], (height, width), params)
     times["tmrp_left"] = time.perf_counter() - clock
     clock = time.perf_counter()
-    disparity1 = _rasterise(np.column_stack([x_right, y])[valid], disparity[valid],
-                            raster_index[valid], (height, width), params)
+    disparity1 = _rasterise(np.column_stack([x_right, y])[right], disparity[right],
+                            raster_index[right], (height, width), params)
     times["tmrp_right"] = time.perf_counter() - clock
 
     fill0 = None
@@ -259,10 +286,12 @@ def annotate_scene(inputs: SceneInputs, rig: Rig, params: AnnotateParams = Annot
     times["rectify"] = time.perf_counter() - clock
 
     depth_cam3 = image_cam3 = None
-    if params.mono and rig.camera3 is not None and inputs.camera3_image is not None:
+    if _makes_mono(inputs, rig, params):
         clock = time.perf_counter()
-        depth_cam3, image_cam3 = mono_ground_truth(points_gt, raster_index, rig, rig.camera3,
-                                                   inputs.camera3_image, inputs.table_angle_deg)
+        seen = unhidden["camera3"]
+        depth_cam3, image_cam3 = mono_ground_truth(points_gt[seen], raster_index[seen], rig,
+                                                   rig.camera3, inputs.camera3_image,
+                                                   inputs.table_angle_deg)
         times["mono"] = time.perf_counter() - clock
 
     materials0 = None
@@ -308,7 +337,10 @@ def object_points_mask(points_gt: np.ndarray, rig: Rig, background: BackgroundSp
 
     Returns
     -------
-    ndarray of bool (N,)
+    keep : ndarray of bool (N,)
+    plane : (ndarray (3,), float) or None
+        The background plane (unit normal, offset, wcs), see
+        :func:`~transpec3d.rig.background.background_plane`.
     """
     T_gt_to_wcs = invert_transform(rig.T_wcs_to_gt)
     points_wcs = apply_transform(T_gt_to_wcs, points_gt)
@@ -318,7 +350,50 @@ def object_points_mask(points_gt: np.ndarray, rig: Rig, background: BackgroundSp
     plane = background_plane(points_wcs[keep], background, seed=seed)
     keep[keep] = foreground_mask(points_wcs[keep], plane, background.tolerance_mm,
                                  T_gt_to_wcs[:3, 3])
-    return keep
+    return keep, plane
+
+
+def occluder_masks(inputs: SceneInputs, points_gt: np.ndarray, plane, rig: Rig,
+                   params: AnnotateParams) -> dict:
+    """Which points no surface that sensor1 could not measure may hide, per camera.
+
+    Parameters
+    ----------
+    inputs : SceneInputs
+        The scene (sensor1's whole cloud, measuring volume, table angle, base distance).
+    points_gt : ndarray (N, 3)
+        The points to annotate (gt frame, mm).
+    plane : (ndarray (3,), float) or None
+        Background plane from :func:`object_points_mask`.
+    rig : Rig
+    params : AnnotateParams
+
+    Returns
+    -------
+    dict of str -> ndarray of bool (N,)
+        ``left`` and ``right`` (sensor2's rectified cameras) and, when the mono variant is
+        made, ``camera3``; all True when ``params.mask_unmeasured_occluders`` is off.
+    """
+    T_srect_to_gt = invert_transform(rig.T_gt_to_s_rect(inputs.table_angle_deg))
+    centres_s_rect = {"left": np.zeros(3), "right": np.array([rig.sensor2.baseline, 0, 0])}
+    if _makes_mono(inputs, rig, params):
+        # s_rect = R1 · s, and camera3's centre in s is T_s_to_cam3⁻¹ · 0
+        centres_s_rect["camera3"] = (np.asarray(rig.sensor2.R1)
+                                     @ invert_transform(rig.camera3.T_s_to_cam3)[:3, 3])
+    if not params.mask_unmeasured_occluders or len(points_gt) == 0:
+        return {view: np.ones(len(points_gt), dtype=bool) for view in centres_s_rect}
+    T_gt_to_wcs = invert_transform(rig.T_wcs_to_gt)
+    plane_gt = None
+    if plane is not None:  # n · p_wcs + d = 0 with p_wcs = R_gt_to_wcs · p_gt + t_gt_to_wcs
+        normal, offset = plane
+        plane_gt = (T_gt_to_wcs[:3, :3].T @ normal, offset + normal @ T_gt_to_wcs[:3, 3])
+    coverage = sensor1_coverage(inputs.points_gt, inputs.raster_index, inputs.sensor1_base_mm,
+                                plane_gt=plane_gt, min_gap_px=params.occluder_min_gap_px,
+                                margin_mm=params.occluder_margin_mm)
+    return {view: ~hidden_by_unmeasured(points_gt, apply_transform(T_srect_to_gt, centre),
+                                        coverage, T_gt_to_wcs, volume_wcs=inputs.volume_wcs,
+                                        plane=plane, margin_mm=params.occluder_margin_mm)
+            for view, centre in centres_s_rect.items()}
 
 
 def repair_single_dropouts(points: np.ndarray, raster_index: np.ndarray,
@@ -453,6 +528,11 @@ def middlebury_calib(calib, disparity: np.ndarray) -> MiddleburyCalib:
         vmin=vmin,
         vmax=vmax,
     )
+
+
+def _makes_mono(inputs: SceneInputs, rig: Rig, params: AnnotateParams) -> bool:
+    """Whether the scene gets camera3's depth ground truth."""
+    return params.mono and rig.camera3 is not None and inputs.camera3_image is not None
 
 
 def _rasterise(positions, values, raster_index, shape, params: AnnotateParams) -> np.ndarray:

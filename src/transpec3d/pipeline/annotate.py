@@ -63,12 +63,17 @@ _LEFT_IMAGE = re.compile(r"left_(\d{2})\.png")
 
 @dataclass(frozen=True)
 class CaptureSettings:
-    """What ``capture.yaml`` and ``calibration/`` say about every scene."""
+    """What ``capture.yaml`` and ``calibration/`` say about every scene.
+
+    ``sensor1_base_mm`` is ``capture.yaml``'s ``sensor1: {base_mm: …}``, the base distance
+    of sensor1's rectified stereo pair, when given.
+    """
 
     root: Path
     background: BackgroundSpec
     volume_wcs: tuple | None
     camera3: MonoCamera | None
+    sensor1_base_mm: float | None = None
 
 
 @dataclass(frozen=True)
@@ -227,7 +232,14 @@ def read_capture_settings(capture_dir, background=None) -> CaptureSettings:
         if np.any(high < low):
             raise InputError(path, "measuring_volume_wcs: min must not exceed max")
         volume = (low, high)
-    return CaptureSettings(root, spec, volume, _read_camera3(root / "calibration" / "camera3.yaml"))
+    base = None
+    if config.get("sensor1") is not None:
+        section = require(config, "sensor1", dict, path)
+        base = require(section, "base_mm", float, path, where="sensor1")
+        if not base > 0:
+            raise InputError(path, f"sensor1.base_mm must be positive, got {base}")
+    camera3 = _read_camera3(root / "calibration" / "camera3.yaml")
+    return CaptureSettings(root, spec, volume, camera3, sensor1_base_mm=base)
 
 
 def scene_jobs(capture_dir) -> list[SceneJob]:
@@ -272,6 +284,7 @@ def load_scene_inputs(settings: CaptureSettings, job: SceneJob, class_root=None)
         scene_id=job.scene_id, table_angle_deg=job.table_angle_deg, lightings=list(job.lightings),
         raw_images=images, points_gt=points, raster_index=raster_index,
         background=settings.background, volume_wcs=settings.volume_wcs,
+        sensor1_base_mm=settings.sensor1_base_mm,
         objects=[dict(o) for o in job.objects], category=job.category, sensor2_cloud_s=cloud,
         camera3_image=camera3_image, materials=materials,
     )
@@ -356,16 +369,22 @@ def _run(task: _SceneTask, jobs: list, workers):
 
 
 def compile_kernels() -> None:
-    """Run TMRP once on a tiny cloud, which compiles its kernels into numba's cache.
+    """Run TMRP and the occluder test once on a tiny cloud, which compiles their kernels
+    into numba's cache.
 
     Without this, on a fresh installation every worker process would compile them itself
     (tens of seconds each, in parallel).
     """
+    from transpec3d.dataset.occlusion import hidden_by_unmeasured, sensor1_coverage
     from transpec3d.raster.tmrp import tmrp
 
     rx, ry = np.meshgrid(np.arange(3), np.arange(3))
     index = np.column_stack([rx.ravel(), ry.ravel()])
     tmrp(index.astype(float), np.ones(9), index, (4, 4), "max")
+    # a plane 100 mm before a pinhole raster with f = 100 px: x = rx, y = ry
+    points = np.column_stack([index, np.full(9, 100.0)]).astype(float)
+    coverage = sensor1_coverage(points, index, 10.0)
+    hidden_by_unmeasured(points, np.zeros(3), coverage, np.eye(4))
 
 
 def _move_into_place(partial: Path, target: Path) -> None:
@@ -451,6 +470,7 @@ def _manifest_parameters(params: AnnotateParams, settings: CaptureSettings, clas
                   "max": [float(v) for v in settings.volume_wcs[1]]}
     parameters = dict(params.to_dict())
     parameters.update(background=settings.background.to_dict(), measuring_volume_wcs=volume,
+                      sensor1_base_mm=settings.sensor1_base_mm,
                       class_masks=class_root is not None)
     # The manifest stores JSON; compare like with like on resume.
     return json.loads(json.dumps(parameters))
