@@ -6,13 +6,19 @@ sensor1's lines of sight to the diffuse ball. sensor1's cloud and sensor2's trut
 casts here, independent of the code under test.
 """
 
+from dataclasses import replace
+
 import cv2
 import numpy as np
 import pytest
 import synthetic_capture as sc
 
 from transpec3d.dataset.groundtruth import AnnotateParams, SceneInputs, annotate_scene
-from transpec3d.dataset.occlusion import raster_camera, sensor1_coverage
+from transpec3d.dataset.occlusion import (
+    measured_by_active_stereo,
+    raster_camera,
+    sensor1_coverage,
+)
 from transpec3d.dataset.truth_compare import away_from_silhouettes
 from transpec3d.errors import TranspecError
 from transpec3d.geometry.transform import apply_transform, invert_transform
@@ -80,16 +86,34 @@ def sensor1_cloud(rig, spheres):
     return apply_transform(rig.T_wcs_to_gt, points[seen]), index[seen]
 
 
+def sensor2_first_hits(rig, spheres):
+    """First surface per rectified left pixel of sensor2 (table angle 0): its points in
+    s_rect (H*W, 3) and which surface (H*W,)."""
+    T_srect_to_wcs = invert_transform(rig.T_gt_to_s_rect(TABLE_ANGLE) @ rig.T_wcs_to_gt)
+    rays = sc.pixel_rays(rig.sensor2.P1[:, :3], rig.sensor2.rect_size)
+    t, which = first_hits(T_srect_to_wcs[:3, 3], unit(rays @ T_srect_to_wcs[:3, :3].T), spheres)
+    return unit(rays) * t[:, None], which
+
+
 def sensor2_truth(rig, spheres):
     """Disparity and first surface per rectified left pixel of sensor2 (table angle 0)."""
     calib = rig.sensor2
-    T_srect_to_wcs = invert_transform(rig.T_gt_to_s_rect(TABLE_ANGLE) @ rig.T_wcs_to_gt)
-    rays = sc.pixel_rays(calib.P1[:, :3], calib.rect_size)
-    t, which = first_hits(T_srect_to_wcs[:3, 3], unit(rays @ T_srect_to_wcs[:3, :3].T), spheres)
-    depth = t / np.linalg.norm(rays, axis=1)  # z in s_rect
+    points_s_rect, which = sensor2_first_hits(rig, spheres)
     width, height = calib.rect_size
-    disparity = calib.focal * calib.baseline / depth - calib.doffs
+    disparity = calib.focal * calib.baseline / points_s_rect[:, 2] - calib.doffs
     return disparity.reshape(height, width), which.reshape(height, width)
+
+
+def active_stereo_cloud(rig, spheres):
+    """sensor2's active-stereo cloud (frame s) as the simulator makes it, without noise: a
+    point every second pixel where the first surface scatters, none on the metal ball."""
+    calib = rig.sensor2
+    points_s_rect, which = sensor2_first_hits(rig, spheres)
+    width, height = calib.rect_size
+    every_second = np.zeros((height, width), dtype=bool)
+    every_second[::2, ::2] = True
+    measured = every_second.ravel() & (which >= 0) & (which != 1)
+    return points_s_rect[measured] @ np.asarray(calib.R1)  # s = R1ᵀ · s_rect
 
 
 @pytest.fixture(scope="module")
@@ -129,11 +153,48 @@ def test_metal_ball_hides_diffuse_ball_from_sensor2_only(scene):
     assert np.median(np.abs(gt[both] - truth[both])) < 0.05
 
 
+def test_sensor2_cloud_keeps_the_surroundings_of_the_metal_ball_only(scene):
+    rig, inputs, truth, which, interior = scene
+    spheres = [(DIFFUSE_CENTRE, DIFFUSE_RADIUS), metal_ball(rig)]
+    with_cloud = replace(inputs, sensor2_cloud_s=active_stereo_cloud(rig, spheres))
+    unmasked = annotate_scene(inputs, rig, AnnotateParams(mask_unmeasured_occluders=False))
+    masked = annotate_scene(inputs, rig, AnnotateParams())
+    # a pixel here is about 1.5 mm on the diffuse ball (0.1–0.2 mm on the default rig), so
+    # the depth a slanted surface changes by within the search radius is larger too
+    carved = annotate_scene(with_cloud, rig, AnnotateParams(occluder_cloud_tolerance_mm=3.0))
+    ignored = annotate_scene(with_cloud, rig, AnnotateParams(occluder_cloud_evidence=False))
+    np.testing.assert_array_equal(ignored.disparity0, masked.disparity0)
+    # the diffuse ball behind the metal ball stays out: the cloud has no point there
+    assert not np.any(interior & (which == 1) & np.isfinite(carved.disparity0))
+    assert not np.any(interior & (which == 1) & np.isfinite(carved.disparity1))
+    assert carved.stats["points_hidden_left"] > 0
+    # beside it, where the mask alone took some away, the diffuse ball is back, unchanged
+    kept = interior & (which == 0) & np.isfinite(unmasked.disparity0)
+    assert np.isfinite(masked.disparity0[kept]).mean() < 0.99
+    assert np.isfinite(carved.disparity0[kept]).mean() >= 0.99
+    both = kept & np.isfinite(carved.disparity0)
+    np.testing.assert_allclose(carved.disparity0[both], unmasked.disparity0[both], atol=1e-6)
+
+
+def test_measured_by_active_stereo_needs_a_cloud_point_near_in_image_and_depth():
+    positions = np.array([[10.0, 10.0], [10.0, 10.0], [20.0, 20.0], [np.nan, 0.0]])
+    depth = np.array([300.0, 310.0, 300.0, 300.0])
+    cloud = np.array([[11.0, 10.5], [20.0, 22.0]])
+    cloud_depth = np.array([300.8, 300.0])
+    np.testing.assert_array_equal(
+        measured_by_active_stereo(positions, depth, cloud, cloud_depth, radius_px=1.5,
+                                  tolerance_mm=1.0),
+        [True, False, False, False])
+    assert not measured_by_active_stereo(positions, depth, np.zeros((0, 2)), np.zeros(0)).any()
+
+
 def test_masking_is_a_manifest_parameter(scene):
     rig, inputs, _, _, _ = scene
     params = AnnotateParams().to_dict()
     assert params["mask_unmeasured_occluders"] is True
-    assert {"occluder_margin_mm", "occluder_min_gap_px"} <= set(params)
+    assert {"occluder_margin_mm", "occluder_min_gap_px", "occluder_cloud_evidence",
+            "occluder_cloud_radius_px", "occluder_cloud_tolerance_mm"} <= set(params)
+    assert params["occluder_cloud_evidence"] is True
 
 
 def test_coverage_opens_the_metal_gap_and_explains_the_shadow(scene):

@@ -29,7 +29,11 @@ import cv2
 import numpy as np
 
 from transpec3d.dataset.layout import MiddleburyCalib
-from transpec3d.dataset.occlusion import hidden_by_unmeasured, sensor1_coverage
+from transpec3d.dataset.occlusion import (
+    hidden_by_unmeasured,
+    measured_by_active_stereo,
+    sensor1_coverage,
+)
 from transpec3d.errors import TranspecError
 from transpec3d.geometry.transform import apply_transform, invert_transform
 from transpec3d.raster.tmrp import tmrp
@@ -85,6 +89,14 @@ class AnnotateParams:
     occluder_min_gap_px : int
         sensor1 gaps that a square of this many raster pixels does not fit into (dropouts)
         leave no room for an occluder.
+    occluder_cloud_evidence : bool
+        Keep, in sensor2's left and right view, the points left out above that sensor2's
+        active-stereo cloud (``sensor2_cloud_s``) measured itself, see
+        :func:`~transpec3d.dataset.occlusion.measured_by_active_stereo`.
+    occluder_cloud_radius_px : float
+        Largest image distance from such a point to the cloud point that measured it (px).
+    occluder_cloud_tolerance_mm : float
+        Largest depth difference between them (mm).
     seed : int
         Seed of the RANSAC background-plane search.
     """
@@ -101,6 +113,9 @@ class AnnotateParams:
     mask_unmeasured_occluders: bool = True
     occluder_margin_mm: float = 1.0
     occluder_min_gap_px: int = 3
+    occluder_cloud_evidence: bool = True
+    occluder_cloud_radius_px: float = 1.5
+    occluder_cloud_tolerance_mm: float = 1.0
     seed: int = 0
 
     def to_dict(self) -> dict:
@@ -135,7 +150,8 @@ class SceneInputs:
     objects, category : list, dict
         Scene description for the manifest.
     sensor2_cloud_s : ndarray (M, 3) or None
-        sensor2's active-stereo cloud in frame s (mm), for the background fill.
+        sensor2's active-stereo cloud in frame s (mm), for the background fill and as
+        evidence against occluders.
     camera3_image : ndarray or None
         Raw camera3 image, for the mono variant (camera3 itself is ``rig.camera3``).
     materials : ndarray (H, W) uint8 or None
@@ -390,10 +406,34 @@ def occluder_masks(inputs: SceneInputs, points_gt: np.ndarray, plane, rig: Rig,
     coverage = sensor1_coverage(inputs.points_gt, inputs.raster_index, inputs.sensor1_base_mm,
                                 plane_gt=plane_gt, min_gap_px=params.occluder_min_gap_px,
                                 margin_mm=params.occluder_margin_mm)
-    return {view: ~hidden_by_unmeasured(points_gt, apply_transform(T_srect_to_gt, centre),
-                                        coverage, T_gt_to_wcs, volume_wcs=inputs.volume_wcs,
-                                        plane=plane, margin_mm=params.occluder_margin_mm)
-            for view, centre in centres_s_rect.items()}
+    unhidden = {view: ~hidden_by_unmeasured(points_gt, apply_transform(T_srect_to_gt, centre),
+                                            coverage, T_gt_to_wcs, volume_wcs=inputs.volume_wcs,
+                                            plane=plane, margin_mm=params.occluder_margin_mm)
+                for view, centre in centres_s_rect.items()}
+    if params.occluder_cloud_evidence and inputs.sensor2_cloud_s is not None:
+        _keep_measured_by_cloud(unhidden, points_gt, inputs, rig, params)
+    return unhidden
+
+
+def _keep_measured_by_cloud(unhidden: dict, points_gt: np.ndarray, inputs: SceneInputs,
+                            rig: Rig, params: AnnotateParams) -> None:
+    """Mark, in ``unhidden["left"]`` and ``["right"]``, the hidden points that sensor2's
+    active-stereo cloud measured in that view (camera3 has no cloud of its own)."""
+    hidden = np.flatnonzero(~(unhidden["left"] & unhidden["right"]))
+    if len(hidden) == 0:
+        return
+    calib = rig.sensor2
+    cloud = project_to_rectified(points_in_rectified(inputs.sensor2_cloud_s, calib), calib)
+    points = project_to_rectified(
+        apply_transform(rig.T_gt_to_s_rect(inputs.table_angle_deg), points_gt[hidden]), calib)
+    for view, x_points, x_cloud in (("left", points.x_left, cloud.x_left),
+                                    ("right", points.x_right, cloud.x_right)):
+        measured = measured_by_active_stereo(
+            np.column_stack([x_points, points.y]), points.depth,
+            np.column_stack([x_cloud, cloud.y]), cloud.depth,
+            radius_px=params.occluder_cloud_radius_px,
+            tolerance_mm=params.occluder_cloud_tolerance_mm)
+        unhidden[view][hidden[measured]] = True
 
 
 def repair_single_dropouts(points: np.ndarray, raster_index: np.ndarray,

@@ -32,6 +32,12 @@ Assumptions and limits:
   over the whole measuring volume, which masks much more (the shadows of all objects);
 * sensor1's raster is a pinhole view of its points (the gt frame is its rectified left
   camera); its camera matrix is fitted from the points and their raster indices.
+
+sensor2's own active-stereo cloud takes masked points back (:func:`measured_by_active_stereo`):
+where it has a point on a masked point's sight line at the masked point's depth, sensor2's
+cameras saw that surface through nothing it cannot see through. It sees through thin film,
+though (DESIGN.md §5; :mod:`transpec3d.sim.active_stereo`), so a film before a point is not
+ruled out this way.
 """
 
 from __future__ import annotations
@@ -40,6 +46,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 from transpec3d.dataset._occlusion_kernel import (
     no_right_view,
@@ -59,6 +66,8 @@ _RIGHT_VIEW_MAX_DEPTH_JUMP_MM = 2.0
 # Sight lines are sampled about twice per raster pixel, so no open gap of min_gap_px >= 3
 # is stepped over.
 _STEP_PX = 0.5
+# Nearest active-stereo points looked at per ground-truth point.
+_CLOUD_NEIGHBOURS = 8
 
 
 @dataclass(frozen=True)
@@ -251,6 +260,68 @@ def hidden_by_unmeasured(points_gt: np.ndarray, eye_gt: np.ndarray, coverage: Se
                         coverage.base_mm, coverage.right_shift, float(margin_mm), _STEP_PX,
                         blocked)
     return blocked
+
+
+def measured_by_active_stereo(positions_px: np.ndarray, depth_mm: np.ndarray,
+                              cloud_positions_px: np.ndarray, cloud_depth_mm: np.ndarray, *,
+                              radius_px: float = 1.5, tolerance_mm: float = 1.0) -> np.ndarray:
+    """Which points sensor2's active-stereo cloud measured itself, in one rectified view.
+
+    A cloud point is triangulated only where both of sensor2's cameras see the same
+    scattering surface, so the sight line to it is free of metal (which gives no point, or
+    a phantom behind the mirror at another depth). A point with a cloud point next to its
+    image position at its own depth is therefore no point that metal hides from this view.
+
+    Parameters
+    ----------
+    positions_px : ndarray (N, 2)
+        Image positions ``(x, y)`` of the points in the rectified view (px).
+    depth_mm : ndarray (N,)
+        Their depth (z in s_rect, mm).
+    cloud_positions_px : ndarray (M, 2)
+        Image positions of the active-stereo points in the same view (px).
+    cloud_depth_mm : ndarray (M,)
+        Their depth (z in s_rect, mm).
+    radius_px : float
+        Largest image distance from a point to a cloud point that measures it (px); the
+        cloud has a point every ``step`` raw pixels (2 in the simulator), so about
+        ``step / √2`` reaches one on every surface it covers, and no farther across an
+        occluder's outline.
+    tolerance_mm : float
+        Largest depth difference (mm), a few times the cloud's noise (0.042 mm) plus the
+        depth change of a slanted surface over `radius_px`.
+
+    Returns
+    -------
+    ndarray of bool (N,)
+    """
+    positions = np.asarray(positions_px, dtype=np.float64).reshape(-1, 2)
+    depth = np.asarray(depth_mm, dtype=np.float64).reshape(-1)
+    cloud = np.asarray(cloud_positions_px, dtype=np.float64).reshape(-1, 2)
+    cloud_depth = np.asarray(cloud_depth_mm, dtype=np.float64).reshape(-1)
+    measured = np.zeros(len(positions), dtype=bool)
+    queried = np.flatnonzero(np.isfinite(positions).all(axis=1) & np.isfinite(depth))
+    if len(queried) == 0:
+        return measured
+    # only the cloud around the queried points can measure them; a smaller tree is faster
+    low = positions[queried].min(axis=0) - radius_px
+    high = positions[queried].max(axis=0) + radius_px
+    with np.errstate(invalid="ignore"):
+        usable = (np.all((cloud >= low) & (cloud <= high), axis=1)
+                  & np.isfinite(cloud_depth))
+    cloud, cloud_depth = cloud[usable], cloud_depth[usable]
+    if len(cloud) == 0:
+        return measured
+    # The cloud is about one point per 2 x 2 px, so a few nearest ones cover the radius;
+    # more would only add points from behind an outline, which the depth test rejects anyway.
+    distance, nearest = cKDTree(cloud).query(positions[queried], k=_CLOUD_NEIGHBOURS,
+                                             distance_upper_bound=radius_px)
+    found = np.isfinite(distance)
+    nearest_depth = np.where(found, cloud_depth[np.minimum(nearest, len(cloud) - 1)], np.nan)
+    with np.errstate(invalid="ignore"):
+        close = np.abs(nearest_depth - depth[queried, None]) <= tolerance_mm
+    measured[queried] = np.any(found & close, axis=1)
+    return measured
 
 
 def _clip_to_box(starts, end, box_low, box_high, low, high):
