@@ -273,7 +273,7 @@ def annotate_scene(inputs: SceneInputs, rig: Rig, params: AnnotateParams = Annot
     times["transform"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    unhidden = occluder_masks(inputs, points_gt, plane, rig, params)
+    unhidden = occluder_masks(inputs, points_gt, projection, plane, rig, params)
     left, right = valid & unhidden["left"], valid & unhidden["right"]
     stats["points_hidden_left"] = int(np.count_nonzero(valid & ~left))
     stats["points_hidden_right"] = int(np.count_nonzero(valid & ~right))
@@ -369,7 +369,7 @@ def object_points_mask(points_gt: np.ndarray, rig: Rig, background: BackgroundSp
     return keep, plane
 
 
-def occluder_masks(inputs: SceneInputs, points_gt: np.ndarray, plane, rig: Rig,
+def occluder_masks(inputs: SceneInputs, points_gt: np.ndarray, projection, plane, rig: Rig,
                    params: AnnotateParams) -> dict:
     """Which points no surface that sensor1 could not measure may hide, per camera.
 
@@ -379,6 +379,9 @@ def occluder_masks(inputs: SceneInputs, points_gt: np.ndarray, plane, rig: Rig,
         The scene (sensor1's whole cloud, measuring volume, table angle, base distance).
     points_gt : ndarray (N, 3)
         The points to annotate (gt frame, mm).
+    projection : RectifiedProjection
+        The same points in sensor2's rectified views
+        (:func:`~transpec3d.stereo.disparity.project_to_rectified`).
     plane : (ndarray (3,), float) or None
         Background plane from :func:`object_points_mask`.
     rig : Rig
@@ -411,12 +414,12 @@ def occluder_masks(inputs: SceneInputs, points_gt: np.ndarray, plane, rig: Rig,
                                             plane=plane, margin_mm=params.occluder_margin_mm)
                 for view, centre in centres_s_rect.items()}
     if params.occluder_cloud_evidence and inputs.sensor2_cloud_s is not None:
-        _keep_measured_by_cloud(unhidden, points_gt, inputs, rig, params)
+        _keep_measured_by_cloud(unhidden, projection, inputs, rig, params)
     return unhidden
 
 
-def _keep_measured_by_cloud(unhidden: dict, points_gt: np.ndarray, inputs: SceneInputs,
-                            rig: Rig, params: AnnotateParams) -> None:
+def _keep_measured_by_cloud(unhidden: dict, projection, inputs: SceneInputs, rig: Rig,
+                            params: AnnotateParams) -> None:
     """Mark, in ``unhidden["left"]`` and ``["right"]``, the hidden points that sensor2's
     active-stereo cloud measured in that view (camera3 has no cloud of its own)."""
     hidden = np.flatnonzero(~(unhidden["left"] & unhidden["right"]))
@@ -424,12 +427,11 @@ def _keep_measured_by_cloud(unhidden: dict, points_gt: np.ndarray, inputs: Scene
         return
     calib = rig.sensor2
     cloud = project_to_rectified(points_in_rectified(inputs.sensor2_cloud_s, calib), calib)
-    points = project_to_rectified(
-        apply_transform(rig.T_gt_to_s_rect(inputs.table_angle_deg), points_gt[hidden]), calib)
-    for view, x_points, x_cloud in (("left", points.x_left, cloud.x_left),
-                                    ("right", points.x_right, cloud.x_right)):
+    y, depth = projection.y[hidden], projection.depth[hidden]
+    for view, x_points, x_cloud in (("left", projection.x_left[hidden], cloud.x_left),
+                                    ("right", projection.x_right[hidden], cloud.x_right)):
         measured = measured_by_active_stereo(
-            np.column_stack([x_points, points.y]), points.depth,
+            np.column_stack([x_points, y]), depth,
             np.column_stack([x_cloud, cloud.y]), cloud.depth,
             radius_px=params.occluder_cloud_radius_px,
             tolerance_mm=params.occluder_cloud_tolerance_mm)
