@@ -14,7 +14,9 @@ With ``--accuracy`` it also calibrates the rig from the capture's calibration sc
 rig, and prints the ground truth against the simulator's analytic truth (object pixels
 sensor1 saw, 2 px from silhouettes): median and 95th percentile |error| (targets 0.05 and
 0.25 px), density (target >= 99 %), and ground-truth pixels on metal/thin film and on the
-background (target 0).
+background (target 0); and what the occluder mask withheld (``withheld0.png``): pixels
+truly on metal/thin film (wrong values it kept out) against object pixels sensor1 saw
+(valid values it gave up).
 
 Usage: ``python benchmarks/bench_annotate.py [--runs N] [--scenes N] [--lightings N]
 [--accuracy]``.
@@ -105,7 +107,7 @@ def accuracy(capture: Path, dataset_true_rig: Path) -> bool:
     for name, folder, calib in (("calibrated rig", dataset, calibrated.sensor2),
                                 ("true rig", dataset_true_rig,
                                  load_rig(capture / "truth" / "rig.yaml").sensor2)):
-        pooled, _ = compare_with_truth(capture, folder, calib)
+        pooled, per_scene = compare_with_truth(capture, folder, calib)
         median, p95 = pooled.quantile(0.5), pooled.quantile(0.95)
         print(f"  {name}: {pooled.scored} scored px, median |error| {median:.4f} px "
               f"(<= 0.05), p95 {p95:.4f} px (<= 0.25), density {100 * pooled.density:.2f} % "
@@ -113,8 +115,34 @@ def accuracy(capture: Path, dataset_true_rig: Path) -> bool:
               f"{100 * pooled.object_with_gt / max(pooled.object_pixels, 1):.2f} %, "
               f"GT on metal/thin film {pooled.leaks_invisible} px, on background "
               f"{pooled.leaks_background} px")
+        on_unmeasured, on_seen = withheld_breakdown(folder, per_scene)
+        print(f"    withheld as possibly hidden: {on_unmeasured} px truly on metal/thin film, "
+              f"{on_seen} px on object surfaces sensor1 saw and the camera sees")
         ok &= median <= 0.05 and p95 <= 0.25 and pooled.density >= 0.99
     return ok
+
+
+def withheld_breakdown(dataset: Path, per_scene) -> tuple[int, int]:
+    """Withheld pixels (2 px from silhouettes) on metal/thin film, and on object pixels
+    that sensor1 saw, summed over the scenes of :func:`compare_with_truth`."""
+    import numpy as np
+
+    from transpec3d.dataset.layout import scene_dir
+    from transpec3d.dataset.truth_compare import THERMALLY_INVISIBLE, away_from_silhouettes
+    from transpec3d.io.image import read_image
+
+    on_unmeasured = on_seen = 0
+    for entry, (truth, instances, materials, seen, _) in per_scene:
+        path = scene_dir(dataset, entry.id) / "withheld0.png"
+        if not path.is_file():
+            continue
+        withheld = read_image(path) == 255
+        interior = away_from_silhouettes(instances, np.isfinite(truth), 2)
+        unmeasured = np.isin(materials, THERMALLY_INVISIBLE)
+        on_unmeasured += int(np.count_nonzero(withheld & interior & unmeasured))
+        on_seen += int(np.count_nonzero(withheld & interior & (instances > 0) & ~unmeasured
+                                        & seen))
+    return on_unmeasured, on_seen
 
 
 if __name__ == "__main__":

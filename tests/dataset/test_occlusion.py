@@ -13,7 +13,12 @@ import numpy as np
 import pytest
 import synthetic_capture as sc
 
-from transpec3d.dataset.groundtruth import AnnotateParams, SceneInputs, annotate_scene
+from transpec3d.dataset.groundtruth import (
+    AnnotateParams,
+    SceneInputs,
+    annotate_scene,
+    fill_maps,
+)
 from transpec3d.dataset.occlusion import (
     measured_by_active_stereo,
     raster_camera,
@@ -174,6 +179,28 @@ def test_sensor2_cloud_keeps_the_surroundings_of_the_metal_ball_only(scene):
     assert np.isfinite(carved.disparity0[kept]).mean() >= 0.99
     both = kept & np.isfinite(carved.disparity0)
     np.testing.assert_allclose(carved.disparity0[both], unmasked.disparity0[both], atol=1e-6)
+
+
+def test_withheld_pixels_are_marked_and_never_filled(scene):
+    rig, inputs, truth, which, interior = scene
+    spheres = [(DIFFUSE_CENTRE, DIFFUSE_RADIUS), metal_ball(rig)]
+    unmasked = annotate_scene(inputs, rig, AnnotateParams(mask_unmeasured_occluders=False))
+    masked = annotate_scene(inputs, rig, AnnotateParams())
+    assert unmasked.withheld0 is None
+    expected = np.isfinite(unmasked.disparity0) & ~np.isfinite(masked.disparity0)
+    np.testing.assert_array_equal(masked.withheld0, expected)
+    assert np.all(masked.withheld0[interior & (which == 1) & np.isfinite(unmasked.disparity0)])
+    assert masked.stats["pixels_withheld_left"] == expected.sum() > 20
+    # sensor2's cloud has points on the diffuse ball beside the metal one, inside the
+    # withheld region; a surface that cloud cannot see may stand there, so no fill
+    with_cloud = replace(inputs, sensor2_cloud_s=active_stereo_cloud(rig, spheres))
+    params = AnnotateParams(background_fill=True, occluder_cloud_evidence=False)
+    fill_left, _ = fill_maps(with_cloud.sensor2_cloud_s, rig.sensor2, params)
+    assert np.isfinite(fill_left[masked.withheld0 & (which == 0)]).sum() > 20
+    filled = annotate_scene(with_cloud, rig, params)
+    np.testing.assert_array_equal(filled.withheld0, masked.withheld0)
+    assert filled.fill0.any() and not (filled.fill0 & filled.withheld0).any()
+    assert not np.isfinite(filled.disparity0[filled.withheld0]).any()
 
 
 def test_measured_by_active_stereo_needs_a_cloud_point_near_in_image_and_depth():

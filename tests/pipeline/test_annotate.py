@@ -80,7 +80,7 @@ def test_manifest_lists_every_scene_with_hashes(annotated):
     assert set(manifest.scene("scene_001").files) == {
         "calib.txt", "disp0GT.pfm", "disp0GT.png", "disp1GT.pfm", "mask0.png", "im0_00.png",
         "im0_01.png", "im1_00.png", "im1_01.png", "materials0.png", "depth_cam3GT.pfm",
-        "im_cam3.png"}
+        "im_cam3.png", "withheld0.png"}
     assert 0 < entry.density < 0.1
     assert manifest.parameters["raster_filter"] == "max"
     assert (root / "dataset" / "rig.yaml").read_bytes() == (root / "rig.yaml").read_bytes()

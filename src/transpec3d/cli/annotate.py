@@ -28,7 +28,8 @@ from transpec3d.cli import cli
 @click.option("--mask-occluders/--keep-occluded", "mask_unmeasured_occluders", default=True,
               show_default=True,
               help="Leave out points that a surface sensor1 cannot measure (metal, thin film) "
-                   "may hide from a camera.")
+                   "may hide from a camera (the pixels they leave are marked in withheld0.png "
+                   "and never filled).")
 @click.option("--class-masks", type=click.Path(file_okay=False),
               help="Folder with <scene id>/materials.png, copied to materials0.png.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")

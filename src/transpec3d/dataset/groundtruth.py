@@ -185,6 +185,10 @@ class SceneOutputs:
         Left- and right-view ground-truth disparity (px), NaN invalid.
     fill0 : ndarray (H, W) bool or None
         Left pixels whose value comes from the background fill (only with the fill on).
+    withheld0 : ndarray (H, W) bool or None
+        Left pixels left without ground truth because a surface that sensor1 could not
+        measure may hide their points from the camera: the points' TMRP would cover them
+        without the occluder mask (only with the mask on; never filled).
     rectified : list of (ndarray, ndarray)
         Rectified left/right image per lighting (same order as `lightings`).
     calib : MiddleburyCalib
@@ -203,6 +207,7 @@ class SceneOutputs:
     disparity0: np.ndarray
     disparity1: np.ndarray
     fill0: np.ndarray | None
+    withheld0: np.ndarray | None
     rectified: list
     calib: MiddleburyCalib
     materials0: np.ndarray | None
@@ -280,21 +285,38 @@ def annotate_scene(inputs: SceneInputs, rig: Rig, params: AnnotateParams = Annot
     times["occluders"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    disparity0 = _rasterise(np.column_stack([x_left, y])[left], disparity[left],
-                            raster_index[left], (height, width), params)
+    positions0 = np.column_stack([x_left, y])
+    disparity0 = _rasterise(positions0[left], disparity[left], raster_index[left],
+                            (height, width), params)
     times["tmrp_left"] = time.perf_counter() - clock
     clock = time.perf_counter()
-    disparity1 = _rasterise(np.column_stack([x_right, y])[right], disparity[right],
-                            raster_index[right], (height, width), params)
+    positions1 = np.column_stack([x_right, y])
+    disparity1 = _rasterise(positions1[right], disparity[right], raster_index[right],
+                            (height, width), params)
     times["tmrp_right"] = time.perf_counter() - clock
+
+    withheld0 = withheld1 = None
+    if params.mask_unmeasured_occluders:
+        clock = time.perf_counter()
+        withheld0 = _withheld(positions0, disparity, raster_index, valid, left, disparity0,
+                              params)
+        withheld1 = _withheld(positions1, disparity, raster_index, valid, right, disparity1,
+                              params)
+        stats["pixels_withheld_left"] = int(np.count_nonzero(withheld0))
+        times["withheld"] = time.perf_counter() - clock
 
     fill0 = None
     if params.background_fill and inputs.sensor2_cloud_s is not None:
         clock = time.perf_counter()
         fill_left, fill_right = fill_maps(inputs.sensor2_cloud_s, calib, params)
+        # sensor2's cloud sees through thin film: it must not fill where one may stand
         fill0 = ~np.isfinite(disparity0) & np.isfinite(fill_left)
+        fill1 = ~np.isfinite(disparity1) & np.isfinite(fill_right)
+        if withheld0 is not None:
+            fill0 &= ~withheld0
+            fill1 &= ~withheld1
         disparity0 = np.where(fill0, fill_left, disparity0)
-        disparity1 = np.where(np.isfinite(disparity1), disparity1, fill_right)
+        disparity1 = np.where(fill1, fill_right, disparity1)
         times["fill"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
@@ -323,6 +345,7 @@ def annotate_scene(inputs: SceneInputs, rig: Rig, params: AnnotateParams = Annot
         disparity0=disparity0.astype(np.float32),
         disparity1=disparity1.astype(np.float32),
         fill0=fill0,
+        withheld0=withheld0,
         rectified=rectified,
         calib=middlebury_calib(calib, disparity0),
         materials0=materials0,
@@ -575,6 +598,17 @@ def middlebury_calib(calib, disparity: np.ndarray) -> MiddleburyCalib:
 def _makes_mono(inputs: SceneInputs, rig: Rig, params: AnnotateParams) -> bool:
     """Whether the scene gets camera3's depth ground truth."""
     return params.mono and rig.camera3 is not None and inputs.camera3_image is not None
+
+
+def _withheld(positions, values, raster_index, valid, kept, kept_map,
+              params: AnnotateParams) -> np.ndarray:
+    """Pixels that the `valid` points' TMRP covers but `kept_map`, that of the `kept` ones
+    (the occluder mask applied), does not; all False when the mask kept every point."""
+    if np.array_equal(valid, kept):
+        return np.zeros(kept_map.shape, dtype=bool)
+    covered = _rasterise(positions[valid], values[valid], raster_index[valid], kept_map.shape,
+                         params)
+    return np.isfinite(covered) & ~np.isfinite(kept_map)
 
 
 def _rasterise(positions, values, raster_index, shape, params: AnnotateParams) -> np.ndarray:

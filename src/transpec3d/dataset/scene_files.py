@@ -8,6 +8,8 @@ Files (names relative to ``scenes/<id>/``)::
     mask0.png                   8-bit, 255 where disp0GT is valid
     calib.txt                   Middlebury calibration (cam0, cam1, doffs, baseline, ...)
     fill0.png                   background fill only: 255 where disp0GT comes from the fill
+    withheld0.png               occluder mask only: 255 where ground truth was left out
+                                because a surface sensor1 cannot measure may hide the point
     materials0.png              with a class-mask source: material code per left pixel
     depth_cam3GT.pfm im_cam3.png    mono variant: camera3 depth (mm) and undistorted image
 """
@@ -55,6 +57,8 @@ def write_scene_outputs(outputs: SceneOutputs, folder: str | os.PathLike) -> dic
     write_calib_txt(folder / "calib.txt", outputs.calib)
     if outputs.fill0 is not None:
         write_image(folder / "fill0.png", _mask(outputs.fill0))
+    if outputs.withheld0 is not None:
+        write_image(folder / "withheld0.png", _mask(outputs.withheld0))
     if outputs.materials0 is not None:
         write_image(folder / "materials0.png", outputs.materials0)
     if outputs.depth_cam3 is not None:
