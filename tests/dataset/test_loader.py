@@ -1,10 +1,13 @@
 """StereoDataset reads an annotated data set as dicts of NumPy arrays."""
 
+import shutil
+
 import numpy as np
 import pytest
 
 from transpec3d.dataset import StereoDataset
 from transpec3d.errors import TranspecError
+from transpec3d.io.image import write_image
 from transpec3d.io.pfm import read_pfm
 from transpec3d.pipeline.annotate import annotate_capture
 from transpec3d.pipeline.split import split_dataset
@@ -42,6 +45,22 @@ def test_samples_are_numpy_dicts(dataset):
     assert data[-1]["scene_id"] == "scene_002"
     with pytest.raises(IndexError):
         data[3]
+
+
+def test_withheld_pixels_come_from_withheld0_png(dataset, tmp_path):
+    root, rig = dataset
+    width, height = rig.sensor2.rect_size
+    assert not StereoDataset(root)[0]["withheld"].any()  # written, nothing withheld here
+    copy = tmp_path / "ds"
+    shutil.copytree(root, copy)
+    marked = np.zeros((height, width), dtype=np.uint8)
+    marked[10:20, 30:45] = 255
+    write_image(copy / "scenes" / "scene_001" / "withheld0.png", marked)
+    (copy / "scenes" / "scene_002" / "withheld0.png").unlink()
+    data = StereoDataset(copy)
+    np.testing.assert_array_equal(data[1]["withheld"], marked == 255)
+    absent = data[2]["withheld"]
+    assert absent.dtype == bool and absent.shape == (height, width) and not absent.any()
 
 
 def test_lightings_and_splits(dataset):

@@ -33,6 +33,8 @@ from transpec3d.io.atomic import write_text_atomic
 FORMAT_VERSION = 1
 MANIFEST_NAME = "dataset.json"
 DISPARITY_PNG_SCALE = 64.0
+#: Value of a set pixel in the 8-bit masks (``mask0.png``, ``fill0.png``, ``withheld0.png``).
+MASK_VALID = 255
 
 #: Material code of ``materials0.png`` -> material name.
 MATERIAL_CODES: dict[int, str] = {

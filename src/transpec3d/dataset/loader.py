@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from transpec3d.dataset.layout import (
+    MASK_VALID,
     image_name,
     read_calib_txt,
     read_manifest,
@@ -48,6 +49,9 @@ class StereoDataset:
         Left-view ground truth, (H, W) float32, NaN invalid.
     ``valid``
         (H, W) bool, where ``disparity`` is finite.
+    ``withheld``
+        (H, W) bool, where the occluder mask left the ground truth out (``withheld0.png``;
+        all False without it): unknown rather than empty.
     ``calibration``
         ``calib.txt`` as a dict: ``cam0``, ``cam1`` (3, 3) float64 arrays; ``doffs``,
         ``baseline`` (mm), ``vmin``, ``vmax`` floats (NaN when absent); ``width``,
@@ -87,11 +91,15 @@ class StereoDataset:
         scene_id, lighting = self.samples[index]
         folder = scene_dir(self.root, scene_id)
         disparity = read_pfm(folder / "disp0GT.pfm")
+        withheld_path = folder / "withheld0.png"
+        withheld = (read_image(withheld_path) == MASK_VALID if withheld_path.is_file()
+                    else np.zeros(disparity.shape, dtype=bool))
         return {
             "left": read_image(folder / image_name(0, lighting)),
             "right": read_image(folder / image_name(1, lighting)),
             "disparity": disparity,
             "valid": np.isfinite(disparity),
+            "withheld": withheld,
             "calibration": _calibration_dict(folder / "calib.txt"),
             "scene_id": scene_id,
             "lighting": int(lighting),

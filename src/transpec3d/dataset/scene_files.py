@@ -22,12 +22,17 @@ from pathlib import Path
 import numpy as np
 
 from transpec3d.dataset.groundtruth import SceneOutputs
-from transpec3d.dataset.layout import DISPARITY_PNG_SCALE, image_name, sha256_file, write_calib_txt
+from transpec3d.dataset.layout import (
+    DISPARITY_PNG_SCALE,
+    MASK_VALID,
+    image_name,
+    sha256_file,
+    write_calib_txt,
+)
 from transpec3d.io.image import write_image
 from transpec3d.io.pfm import write_pfm
 from transpec3d.io.png16 import write_png16
 
-MASK_VALID = 255
 
 
 def write_scene_outputs(outputs: SceneOutputs, folder: str | os.PathLike) -> dict[str, str]:
