@@ -345,3 +345,105 @@ def test_sparse_raster_is_refused_before_allocating():
     raster = raster * 30000
     with pytest.raises(TranspecError, match="raster indices span"):
         tmrp(positions, values, raster, (3, 3))
+
+
+def tmrp_by_hand(positions, values, raster_index, shape, raster_filter):
+    """TMRP written out triangle by triangle in the reference program's order.
+
+    With the kernels' expressions (edge signs, areas, weights, sums in candidate order),
+    so the results must agree bit for bit; the reference's own boxes, no shortcuts.
+    """
+    height, width = shape
+    lookup = {(int(rx), int(ry)): i for i, (rx, ry) in enumerate(raster_index)}
+    candidates = [[[] for _ in range(width)] for _ in range(height)]
+
+    def edge(px, py, a, b):
+        return (px - b[0]) * (a[1] - b[1]) - (a[0] - b[0]) * (py - b[1])
+
+    def span(low, high, size):
+        return (int(np.floor(min(max(low, 0.0), size - 1.0))),
+                int(np.ceil(min(max(high, 0.0), size - 1.0))))
+
+    low_rx, low_ry = raster_index.min(axis=0)
+    high_rx, high_ry = raster_index.max(axis=0)
+    for cy in range(low_ry, high_ry):
+        for cx in range(low_rx, high_rx):
+            slots = [(cx + dx, cy + dy) for dy in (0, 1) for dx in (0, 1)]
+            present = [slot for slot in slots if slot in lookup]
+            if len(present) < 3:
+                continue
+            triangles = ([present] if len(present) == 3
+                         else [[present[(t + k) % 4] for k in range(3)] for t in range(4)])
+            for triangle in triangles:
+                corners = [positions[lookup[slot]] for slot in triangle]
+                corner_values = [values[lookup[slot]] for slot in triangle]
+                xs, ys = [c[0] for c in corners], [c[1] for c in corners]
+                first_x, last_x = span(min(xs), max(xs), width)
+                first_y, last_y = span(min(ys), max(ys), height)
+                if first_x == last_x or first_y == last_y:
+                    continue
+                for py in range(first_y, last_y + 1):
+                    for px in range(first_x, last_x + 1):
+                        d01 = edge(float(px), float(py), corners[0], corners[1])
+                        d12 = edge(float(px), float(py), corners[1], corners[2])
+                        d20 = edge(float(px), float(py), corners[2], corners[0])
+                        if not (min(d01, d12, d20) >= 0.0 or max(d01, d12, d20) <= 0.0):
+                            continue
+                        areas = [abs(d12), abs(d20), abs(d01)]
+                        total = areas[0] + areas[1] + areas[2]
+                        if total == 0.0:
+                            continue
+                        inverse = 1.0 / total
+                        value = (corner_values[0] * (areas[0] * inverse)
+                                 + corner_values[1] * (areas[1] * inverse)
+                                 + corner_values[2] * (areas[2] * inverse))
+                        vertex = max(range(3), key=lambda k: (areas[k], k))
+                        candidates[py][px].append(
+                            (value, areas[vertex] * inverse, triangle[vertex]))
+    image = np.full(shape, np.nan)
+    counts = np.zeros(shape, dtype=np.int32)
+    for py in range(height):
+        for px in range(width):
+            kept = candidates[py][px]
+            if kept and raster_filter != "none":
+                reference = kept[0]
+                for candidate in kept[1:]:
+                    if (candidate[0] < reference[0] if raster_filter == "min"
+                            else candidate[0] > reference[0]):
+                        reference = candidate
+                kept = [c for c in kept if abs(c[2][0] - reference[2][0]) <= 1
+                        and abs(c[2][1] - reference[2][1]) <= 1]
+            counts[py, px] = len(kept)
+            if len(kept) == 1:
+                image[py, px] = kept[0][0]
+            elif kept:
+                sum_weight, sum_weighted = kept[0][1], kept[0][1] * kept[0][0]
+                for value, weight, _ in kept[1:]:
+                    sum_weight += weight
+                    sum_weighted += weight * value
+                if sum_weight != 0.0:
+                    image[py, px] = sum_weighted / sum_weight
+    return image, counts
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("raster_filter", ["min", "max", "none"])
+def test_cells_agree_bit_for_bit_with_the_triangles_written_out(seed, raster_filter):
+    # Jittered rasters, some positions on whole or half pixels (pixels on edges and
+    # diagonals), a fold (candidates far apart in the raster), dropouts, parts outside.
+    rng = np.random.default_rng(seed)
+    rx, ry = np.meshgrid(np.arange(10), np.arange(8))
+    raster = np.stack([rx.ravel(), ry.ravel()], axis=1)
+    positions = raster * rng.uniform(1.6, 2.6) + rng.uniform(-2.0, 1.0, 2)
+    positions += rng.normal(scale=0.3, size=positions.shape)
+    snap = rng.random(len(raster)) < 0.3
+    positions[snap] = np.round(positions[snap] * 2.0) / 2.0
+    positions[raster[:, 0] >= 7, 0] -= rng.uniform(3.0, 6.0)
+    values = rng.normal(size=len(raster)) + 0.1 * raster[:, 0]
+    keep = rng.random(len(raster)) > 0.08
+    positions, values, raster = positions[keep], values[keep], raster[keep]
+    shape = (18, 22)
+    image, counts = tmrp(positions, values, raster, shape, raster_filter, return_counts=True)
+    expected, expected_counts = tmrp_by_hand(positions, values, raster, shape, raster_filter)
+    np.testing.assert_array_equal(counts, expected_counts)
+    np.testing.assert_array_equal(image, expected)
