@@ -1,6 +1,7 @@
-"""Per-pixel weighted averaging of candidates, shared by TMRP and the simple splat.
+"""Per-pixel weighted averaging of the simple splat's candidates.
 
-The state layout and the reduction rule are in :mod:`._pixel_state`.
+The state layout and the reduction rule are in :mod:`._pixel_state`; TMRP's kernel applies
+the same rule while it finishes a band.
 """
 
 from __future__ import annotations

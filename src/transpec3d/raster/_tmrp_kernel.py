@@ -10,12 +10,13 @@ filter is resolved on the fly:
 1. The first pass accumulates all candidates of each pixel and tracks the reference
    candidate (the first, in the reference program's order, with the smallest / largest
    value) and the range of the candidates' raster indices.
-2. :func:`_find_conflicts` marks the pixels where some candidate lies more than 1 raster
-   step from the reference (foreground and background meet there; typically a few
-   percent of the pixels) and clears their counts.
+2. :func:`_finish_band` writes the final value of each pixel, except where some candidate
+   lies more than 1 raster step from the reference (foreground and background meet there;
+   typically a few percent of the pixels): it marks those and clears their counts.
 3. A second pass (``conflict_pass=True``) re-rasterises only the cells whose box reaches
-   a marked 8×8 tile and accumulates, in marked pixels, the candidates within ±1 of the
-   reference.
+   a marked 8×8 tile (skipping runs of 8 cells whose corners' box reaches none) and
+   accumulates, in marked pixels, the candidates within ±1 of the reference; their values
+   are written after it.
 
 Candidates of one pixel are produced in the reference program's order: raster cells row by
 row, and within a cell the triangles (TL,TR,BL), (TR,BL,BR), (BL,BR,TL), (BR,TL,TR).
@@ -24,10 +25,13 @@ the cell's triangles in that order, the eight distinct edge expressions of the f
 triangles evaluated once per pixel. An ordinary cell (four corners, inside the image,
 convex, no sliver triangle, no value jump over the limit) tests all four triangles on the
 pixels of each row that lie in its quadrilateral (with a margin); for the others each
-triangle keeps the reference's own box and skip rules. The edge
-expressions are exactly the reference's, so pixels on triangle edges are decided
-identically; the barycentric weights use half the absolute cross products instead of the
-reference's Heron formula, which cancels to NaN on some edges.
+triangle keeps the reference's own box and skip rules. In the first pass, a pixel of an
+ordinary cell off both diagonals lies in exactly one triangle of each diagonal's pair,
+which the diagonals' edge signs tell: its two candidates are computed directly (the other
+pixels take the general way, triangle by triangle). The edge expressions are exactly the
+reference's, so pixels on triangle edges are decided identically; the barycentric weights
+use half the absolute cross products instead of the reference's Heron formula, which
+cancels to NaN on some edges.
 
 The pixel state of a band (``acc``, ``count``, ``span``; never cleared but ``count``, a
 pixel's first candidate sets the rest) is laid out as :mod:`._pixel_state` describes.
@@ -40,7 +44,6 @@ import math
 import numpy as np
 from numba import njit
 
-from transpec3d.raster._average_kernel import finish_average
 from transpec3d.raster._pixel_state import (
     FILTER_MAX,
     FILTER_MIN,
@@ -66,6 +69,8 @@ _BOX_MARGIN = 1e-6
 # Sides of a cell flatter than this (px of y) do not narrow its pixel rows: where they
 # cross a row is ill-conditioned.
 _FLAT_SIDE = 1e-3
+# The conflict pass tests runs of 8 cells of a row against the marked tiles.
+_RUN_MASK = 7
 
 
 @njit(cache=True)
@@ -180,18 +185,24 @@ def project_band(grid, x, y, v, cell_row_low, cell_row_high, jump_limits, raster
     count = count_buffer[:pixels]
     span = span_buffer[:pixels]
     conflict = conflict_buffer[:pixels]
+    band_image = image[band_top:band_bottom].reshape(-1)
     count[:] = 0
-    conflict[:] = 0
     conflict_tiles[:] = 0
-    # acc and span need no clearing: a pixel's first candidate initialises them.
+    # acc, span and conflict need no clearing: a pixel's first candidate initialises acc
+    # and span, _finish_band sets conflict.
     _rasterise_band(grid, x, y, v, cell_row_low, cell_row_high, height, width, band_top,
                     band_bottom, jump_limits, raster_filter, False, conflict,
                     conflict_tiles, acc, count, span)
-    if filtering and _find_conflicts(width, count, span, conflict, conflict_tiles):
+    if _finish_band(width, filtering, acc, count, span, conflict, conflict_tiles,
+                    band_image):
         _rasterise_band(grid, x, y, v, cell_row_low, cell_row_high, height, width,
                         band_top, band_bottom, jump_limits, raster_filter, True, conflict,
                         conflict_tiles, acc, count, span)
-    finish_average(acc, count, image[band_top:band_bottom].reshape(-1))
+        for pixel in range(pixels):
+            if conflict[pixel]:
+                band_image[pixel] = _average(count[pixel], acc[pixel, FIRST_VALUE],
+                                             acc[pixel, SUM_WEIGHT],
+                                             acc[pixel, SUM_WEIGHTED_VALUE])
     if counts.shape[0]:
         counts[band_top:band_bottom] = count.reshape(band_bottom - band_top, width)
 
@@ -200,8 +211,9 @@ def project_band(grid, x, y, v, cell_row_low, cell_row_high, jump_limits, raster
 # edge decisions must match the reference bit for bit): "nnan" holds because inputs are
 # finite and weights are only divided by a non-zero total (±inf only appears in
 # comparisons, which "nnan" leaves intact), and signed zeros make no difference to the
-# edge tests or the averages. About 10 % faster.
-@njit(cache=True, fastmath={"nnan", "nsz"})
+# edge tests or the averages. About 10 % faster. The numpy error model drops the checks for
+# division by zero: every total divided by is non-zero.
+@njit(cache=True, fastmath={"nnan", "nsz"}, error_model="numpy")
 def _rasterise_band(
     grid, x, y, v, cell_row_low, cell_row_high, height, width, band_top, band_bottom,
     jump_limits, raster_filter, conflict_pass, conflict, conflict_tiles, acc, count, span,
@@ -247,6 +259,8 @@ def _rasterise_band(
     # Per triangle to rasterise: pixel box (first x, last x, first y, last y; image rows),
     # checked only when the cell is not ordinary.
     triangle_box = np.empty((4, 4), dtype=np.int64)
+    minimum = raster_filter == FILTER_MIN
+    run_end = 0  # the conflict pass skips cells cx < run_end of the row
     for cy in range(grid.shape[0] - 1):
         # Its triangles cover rows floor(low) .. ceil(high); inf / -inf: an empty row.
         if cell_row_high[cy] <= band_top - 1 or cell_row_low[cy] >= band_bottom:
@@ -259,29 +273,47 @@ def _rasterise_band(
             if not conflict_tiles[first_tile_row:last_tile_row + 1].any():
                 continue
         for cx in range(grid.shape[1] - 1):
-            present = 0
-            for dy in range(2):
-                for dx in range(2):
-                    index = grid[cy + dy, cx + dx]
-                    if index >= 0:
-                        corner_x[present] = x[index]
-                        corner_y[present] = y[index]
-                        corner_v[present] = v[index]
-                        corner_rx[present] = cx + dx
-                        corner_ry[present] = cy + dy
-                        present += 1
-            if present < 3:
-                continue
-            if present == 3:
+            if conflict_pass:
+                if cx & _RUN_MASK == 0:
+                    # Skip the next run of cells at once when its corners' box misses
+                    # the marked tiles: far cheaper than testing each cell.
+                    run_end = cx if _run_touches_marked_tile(
+                        grid, x, y, cy, cx, conflict_tiles, width, band_top, band_bottom,
+                    ) else cx + _RUN_MASK + 1
+                if cx < run_end:
+                    continue
+            index_tl, index_tr = grid[cy, cx], grid[cy, cx + 1]
+            index_bl, index_br = grid[cy + 1, cx], grid[cy + 1, cx + 1]
+            # The corners as scalars: the compiler then keeps them in registers and hoists
+            # the edges' row-constant terms (stores into the state arrays might alias).
+            if min(index_tl, index_tr, index_bl, index_br) >= 0:
+                # All four corners (the usual case): slots TL, TR, BL, BR.
+                present = 4
+                x0, y0, v0 = x[index_tl], y[index_tl], v[index_tl]
+                x1, y1, v1 = x[index_tr], y[index_tr], v[index_tr]
+                x2, y2, v2 = x[index_bl], y[index_bl], v[index_bl]
+                x3, y3, v3 = x[index_br], y[index_br], v[index_br]
+            else:
+                present = 0
+                for dy in range(2):
+                    for dx in range(2):
+                        index = grid[cy + dy, cx + dx]
+                        if index >= 0:
+                            corner_x[present] = x[index]
+                            corner_y[present] = y[index]
+                            corner_v[present] = v[index]
+                            corner_rx[present] = cx + dx
+                            corner_ry[present] = cy + dy
+                            present += 1
+                if present < 3:
+                    continue
                 # Slot 3 only feeds edges of triangles 1-3, which are off: keep it finite.
                 corner_x[3] = corner_x[0]
                 corner_y[3] = corner_y[0]
                 corner_v[3] = corner_v[0]
-            # The corners as scalars: the compiler then keeps them in registers and hoists
-            # the edges' row-constant terms (stores into the state arrays might alias).
-            x0, x1, x2, x3 = corner_x[0], corner_x[1], corner_x[2], corner_x[3]
-            y0, y1, y2, y3 = corner_y[0], corner_y[1], corner_y[2], corner_y[3]
-            v0, v1, v2, v3 = corner_v[0], corner_v[1], corner_v[2], corner_v[3]
+                x0, x1, x2, x3 = corner_x[0], corner_x[1], corner_x[2], corner_x[3]
+                y0, y1, y2, y3 = corner_y[0], corner_y[1], corner_y[2], corner_y[3]
+                v0, v1, v2, v3 = corner_v[0], corner_v[1], corner_v[2], corner_v[3]
             cell_low_x, cell_high_x = min(x0, x1, x2, x3), max(x0, x1, x2, x3)
             cell_low_y, cell_high_y = min(y0, y1, y2, y3), max(y0, y1, y2, y3)
             # Every triangle's pixels lie in the cell's box, widened to whole pixels.
@@ -310,6 +342,10 @@ def _rasterise_band(
                 # Four corners: both diagonals, four overlapping triangles. Three: one
                 # triangle of the present corners in TL, TR, BL, BR order (the compaction
                 # above). Each with the reference's box and skip rules.
+                if present == 4:
+                    corner_x[0], corner_x[1], corner_x[2], corner_x[3] = x0, x1, x2, x3
+                    corner_y[0], corner_y[1], corner_y[2], corner_y[3] = y0, y1, y2, y3
+                    corner_v[0], corner_v[1], corner_v[2], corner_v[3] = v0, v1, v2, v3
                 first_x, last_x, first_y, last_y = width, -1, height, -1
                 for triangle in range(4 if present == 4 else 1):
                     k0, k1, k2 = triangle, (triangle + 1) & 3, (triangle + 2) & 3
@@ -353,19 +389,33 @@ def _rasterise_band(
                     continue
             first_y = max(first_y, band_top)
             last_y = min(last_y, band_bottom - 1)
+            # The first pass takes the pixels of ordinary cells the short way (below).
+            fast_cell = ordinary and not conflict_pass
+            if ordinary:
+                # A convex cell: its triangles lie in the quadrilateral, so only the
+                # pixels of a row inside it (with a margin) can be candidates. Where each
+                # side bounds row first_y, and by how much that moves per row.
+                py = float(first_y)
+                low_0, high_0, low_step_0, high_step_0 = _side_bounds(
+                    x0, y0, x1, y1, orientation, py)
+                low_1, high_1, low_step_1, high_step_1 = _side_bounds(
+                    x1, y1, x3, y3, orientation, py)
+                low_2, high_2, low_step_2, high_step_2 = _side_bounds(
+                    x3, y3, x2, y2, orientation, py)
+                low_3, high_3, low_step_3, high_step_3 = _side_bounds(
+                    x2, y2, x0, y0, orientation, py)
             # Pixel by pixel, each tested against the triangles in the reference's order.
             for py_int in range(first_y, last_y + 1):
                 py = float(py_int)
                 row = (py_int - band_top) * width
                 row_first_x, row_last_x = first_x, last_x
                 if ordinary:
-                    # A convex cell: its triangles lie in the quadrilateral, so only the
-                    # pixels of the row inside it (with a margin) can be candidates.
-                    low, high = float(first_x), float(last_x)
-                    low, high = _clip_to_side(low, high, x0, y0, x1, y1, orientation, py)
-                    low, high = _clip_to_side(low, high, x1, y1, x3, y3, orientation, py)
-                    low, high = _clip_to_side(low, high, x3, y3, x2, y2, orientation, py)
-                    low, high = _clip_to_side(low, high, x2, y2, x0, y0, orientation, py)
+                    low = max(float(first_x), low_0, low_1, low_2, low_3)
+                    high = min(float(last_x), high_0, high_1, high_2, high_3)
+                    low_0, low_1 = low_0 + low_step_0, low_1 + low_step_1
+                    low_2, low_3 = low_2 + low_step_2, low_3 + low_step_3
+                    high_0, high_1 = high_0 + high_step_0, high_1 + high_step_1
+                    high_2, high_3 = high_2 + high_step_2, high_3 + high_step_3
                     if low > high + 2.0 * _BOX_MARGIN:
                         continue
                     row_first_x = max(first_x, math.ceil(low - _BOX_MARGIN))
@@ -383,6 +433,97 @@ def _rasterise_band(
                     g1 = _edge_sign(px, py, x3, y3, x1, y1)
                     g2 = _edge_sign(px, py, x0, y0, x2, y2)
                     g3 = _edge_sign(px, py, x1, y1, x3, y3)
+                    if fast_cell:
+                        # Triangles 0 (TL,TR,BL) and 1 (TR,BL,BR) lie on either side of
+                        # the diagonal TR-BL (edge f1), 3 (BR,TL,TR) and 2 (BL,BR,TL) of
+                        # BR-TL (f3). Triangles 0 and 3 turn like the cell (orientation),
+                        # 1 and 2 the other way; a cell without slivers keeps rounding
+                        # from reversing all three signs of a triangle, so a pixel off
+                        # both diagonals can only be in triangle 0 or 1 as f1 says, and in
+                        # 3 or 2 as f3 says: the exact tests of the other triangles fail.
+                        side_a = f1 * orientation
+                        side_b = f3 * orientation
+                        up_a = side_a > 0.0
+                        up_b = side_b > 0.0
+                        in_a = ((f0 * orientation >= 0.0) & (g0 * orientation >= 0.0)
+                                if up_a else
+                                (f2 * orientation <= 0.0) & (g1 * orientation <= 0.0))
+                        in_b = ((f0 * orientation >= 0.0) & (g3 * orientation >= 0.0)
+                                if up_b else
+                                (f2 * orientation <= 0.0) & (g2 * orientation <= 0.0))
+                        if (side_a != 0.0) & (side_b != 0.0) & in_a & in_b:
+                            # Both candidates as _candidate computes them, from the areas
+                            # opposite each vertex of the triangle and the vertex values,
+                            # in its vertex order (other pixels take the general way).
+                            a0 = abs(f1) if up_a else abs(f2)
+                            a1 = abs(g0) if up_a else abs(g1)
+                            a2 = abs(f0) if up_a else abs(f1)
+                            va0 = v0 if up_a else v1
+                            va1 = v1 if up_a else v2
+                            va2 = v2 if up_a else v3
+                            triangle_a = 1 - up_a
+                            triangle_b = 2 + up_b
+                            inverse_a = 1.0 / (a0 + a1 + a2)
+                            value_a = (va0 * (a0 * inverse_a) + va1 * (a1 * inverse_a)
+                                       + va2 * (a2 * inverse_a))
+                            a01 = max(a0, a1)
+                            weight_a = max(a01, a2) * inverse_a
+                            vertex_a = 2 * (a2 >= a01) + (a2 < a01) * (a1 >= a0)
+                            b0 = abs(f0) if up_b else abs(f3)
+                            b1 = abs(g3) if up_b else abs(g2)
+                            b2 = abs(f3) if up_b else abs(f2)
+                            vb0 = v3 if up_b else v2
+                            vb1 = v0 if up_b else v3
+                            vb2 = v1 if up_b else v0
+                            inverse_b = 1.0 / (b0 + b1 + b2)
+                            value_b = (vb0 * (b0 * inverse_b) + vb1 * (b1 * inverse_b)
+                                       + vb2 * (b2 * inverse_b))
+                            b01 = max(b0, b1)
+                            weight_b = max(b01, b2) * inverse_b
+                            vertex_b = 2 * (b2 >= b01) + (b2 < b01) * (b1 >= b0)
+                            # Slots TL, TR, BL, BR are raster (cx, cy) + (k & 1, k >> 1).
+                            k = (triangle_a + vertex_a) & 3
+                            rx_a, ry_a = cx + (k & 1), cy + (k >> 1)
+                            k = (triangle_b + vertex_b) & 3
+                            rx_b, ry_b = cx + (k & 1), cy + (k >> 1)
+                            n = count[pixel]
+                            count[pixel] = n + 2
+                            if n == 0:
+                                acc[pixel, FIRST_VALUE] = value_a
+                                acc[pixel, SUM_WEIGHT] = weight_a + weight_b
+                                acc[pixel, SUM_WEIGHTED_VALUE] = (weight_a * value_a
+                                                                  + weight_b * value_b)
+                                if raster_filter == FILTER_NONE:
+                                    continue
+                                reference, ref_rx, ref_ry = value_a, rx_a, ry_a
+                                low_rx, high_rx = min(rx_a, rx_b), max(rx_a, rx_b)
+                                low_ry, high_ry = min(ry_a, ry_b), max(ry_a, ry_b)
+                            else:
+                                acc[pixel, SUM_WEIGHT] = (acc[pixel, SUM_WEIGHT] + weight_a
+                                                          + weight_b)
+                                acc[pixel, SUM_WEIGHTED_VALUE] = (
+                                    acc[pixel, SUM_WEIGHTED_VALUE] + weight_a * value_a
+                                    + weight_b * value_b)
+                                if raster_filter == FILTER_NONE:
+                                    continue
+                                reference = acc[pixel, REFERENCE_VALUE]
+                                ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
+                                if (value_a < reference if minimum else value_a > reference):
+                                    reference, ref_rx, ref_ry = value_a, rx_a, ry_a
+                                low_rx = min(span[pixel, LOW_RX], rx_a, rx_b)
+                                high_rx = max(span[pixel, HIGH_RX], rx_a, rx_b)
+                                low_ry = min(span[pixel, LOW_RY], ry_a, ry_b)
+                                high_ry = max(span[pixel, HIGH_RY], ry_a, ry_b)
+                            if (value_b < reference if minimum else value_b > reference):
+                                reference, ref_rx, ref_ry = value_b, rx_b, ry_b
+                            acc[pixel, REFERENCE_VALUE] = reference
+                            span[pixel, REF_RX] = ref_rx
+                            span[pixel, REF_RY] = ref_ry
+                            span[pixel, LOW_RX] = low_rx
+                            span[pixel, HIGH_RX] = high_rx
+                            span[pixel, LOW_RY] = low_ry
+                            span[pixel, HIGH_RY] = high_ry
+                            continue
                     inside = triangles_on & (
                         _inside(f0, f1, g0) | (_inside(f1, f2, g1) << 1)
                         | (_inside(f2, f3, g2) << 2) | (_inside(f3, f0, g3) << 3)
@@ -407,8 +548,10 @@ def _rasterise_band(
                         if not found:
                             continue
                         k = (triangle + vertex) & 3
-                        rx = corner_rx[k]
-                        ry = corner_ry[k]
+                        if present == 4:
+                            rx, ry = cx + (k & 1), cy + (k >> 1)
+                        else:
+                            rx, ry = corner_rx[k], corner_ry[k]
                         if conflict_pass and (
                             abs(rx - span[pixel, REF_RX]) > 1
                             or abs(ry - span[pixel, REF_RY]) > 1
@@ -472,20 +615,25 @@ def _twice_area(x0, y0, x1, y1, x2, y2):
 
 
 @njit(cache=True, inline="always")
-def _clip_to_side(low, high, ax, ay, bx, by, orientation, py):
-    """Narrow ``[low, high]`` to the x of row `py` on the inner side of the side a → b.
+def _side_bounds(ax, ay, bx, by, orientation, py):
+    """Bounds on x of row `py` from the inner side of a convex polygon's side a → b.
 
-    `orientation` is the sign of the convex polygon's twice area; inside,
-    ``orientation * cross(b - a, p - a) >= 0``. A nearly horizontal side is not used
-    (its crossing is ill-conditioned), so the result is a superset either way.
+    `orientation` is the sign of the polygon's twice area; inside,
+    ``orientation * cross(b - a, p - a) >= 0``. Returns ``(low, high, low_step,
+    high_step)``: the side bounds x from below by `low` or from above by `high` (the other
+    is infinite), and those move by the steps from one row to the next. A nearly
+    horizontal side bounds nothing (its crossing is ill-conditioned), so the bounds are a
+    superset either way; rounding, also of the steps' sums, stays far below
+    ``_BOX_MARGIN`` in the image.
     """
     dy = by - ay
     if abs(dy) <= _FLAT_SIDE:
-        return low, high
-    crossing = ax + (bx - ax) * (py - ay) / dy
+        return -np.inf, np.inf, 0.0, 0.0
+    slope = (bx - ax) / dy
+    crossing = ax + slope * (py - ay)
     if orientation * dy > 0.0:
-        return low, min(high, crossing)
-    return max(low, crossing), high
+        return -np.inf, crossing, 0.0, slope
+    return crossing, np.inf, slope, 0.0
 
 
 @njit(cache=True)
@@ -530,26 +678,63 @@ def _is_ordinary_cell(x0, y0, x1, y1, x2, y2, x3, y3, low_x, high_x, low_y, high
 
 
 @njit(cache=True)
-def _find_conflicts(width, count, span, conflict, conflict_tiles):
-    """Mark pixels holding a candidate more than 1 raster step from their reference.
+def _finish_band(width, filtering, acc, count, span, conflict, conflict_tiles, image):
+    """Write the final value of every pixel of the band, or mark it for the conflict pass.
 
-    Their count is cleared for the conflict pass (whose first candidate then resets the
-    sums); each marked pixel's tile is marked too. Returns the number of marked pixels.
+    With a reference filter, a pixel holding a candidate more than 1 raster step from its
+    reference is marked in `conflict` (and its tile in `conflict_tiles`) and its count is
+    cleared (the conflict pass's first candidate then resets its sums); its value is
+    written after that pass. Returns the number of marked pixels.
     """
     marked = 0
     for pixel in range(count.shape[0]):
-        if count[pixel] == 0:
-            continue
-        ref_rx = span[pixel, REF_RX]
-        ref_ry = span[pixel, REF_RY]
-        if (
-            span[pixel, HIGH_RX] - ref_rx > 1
-            or ref_rx - span[pixel, LOW_RX] > 1
-            or span[pixel, HIGH_RY] - ref_ry > 1
-            or ref_ry - span[pixel, LOW_RY] > 1
-        ):
-            marked += 1
-            conflict[pixel] = 1
-            conflict_tiles[(pixel // width) >> TILE_SHIFT, (pixel % width) >> TILE_SHIFT] = 1
-            count[pixel] = 0
+        n = count[pixel]
+        if filtering:
+            conflict[pixel] = 0
+            if n > 1 and (
+                span[pixel, HIGH_RX] - span[pixel, REF_RX] > 1
+                or span[pixel, REF_RX] - span[pixel, LOW_RX] > 1
+                or span[pixel, HIGH_RY] - span[pixel, REF_RY] > 1
+                or span[pixel, REF_RY] - span[pixel, LOW_RY] > 1
+            ):
+                marked += 1
+                conflict[pixel] = 1
+                conflict_tiles[(pixel // width) >> TILE_SHIFT,
+                               (pixel % width) >> TILE_SHIFT] = 1
+                count[pixel] = 0
+                continue
+        image[pixel] = _average(n, acc[pixel, FIRST_VALUE], acc[pixel, SUM_WEIGHT],
+                                acc[pixel, SUM_WEIGHTED_VALUE])
     return marked
+
+
+@njit(cache=True, inline="always")
+def _average(n, first_value, sum_weight, sum_weighted_value):
+    """A pixel's value from its candidates' sums, as :mod:`._pixel_state` describes."""
+    if n == 0:
+        return np.nan
+    if n == 1:
+        return first_value
+    if sum_weight == 0.0:
+        return np.nan
+    return sum_weighted_value / sum_weight
+
+
+@njit(cache=True, fastmath={"nnan"})
+def _run_touches_marked_tile(grid, x, y, cy, first_cx, conflict_tiles, width, band_top,
+                             band_bottom):
+    """Does the box of the corners of cells ``first_cx ..`` (a run) of row `cy` reach a
+    marked tile of the band?"""
+    low_x = low_y = np.inf
+    high_x = high_y = -np.inf
+    for row in range(cy, cy + 2):
+        for column in range(first_cx, min(first_cx + _RUN_MASK + 2, grid.shape[1])):
+            index = grid[row, column]
+            if index >= 0:
+                low_x = min(low_x, x[index])
+                high_x = max(high_x, x[index])
+                low_y = min(low_y, y[index])
+                high_y = max(high_y, y[index])
+    return (low_x <= high_x and high_y >= band_top - 1 and low_y <= band_bottom
+            and _box_touches_marked_tile(conflict_tiles, low_x, high_x, low_y, high_y,
+                                         width, band_top, band_bottom))
