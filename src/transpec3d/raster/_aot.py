@@ -22,11 +22,11 @@ COMPILED_MODULE = "_tmrp_aot"
 EXPORTS = {
     "raster_bounds": "UniTuple(i8, 4)(i8[:, ::1])",
     "place_on_raster": (
-        "UniTuple(i8, 2)(i8[:, ::1], i8, i8, f8[::1], i4[:, ::1], f8[::1], f8[::1])"
+        "UniTuple(i8, 2)(i8[:, ::1], i8, i8, f8[:, ::1], i4[:, ::1], f8[::1], f8[::1])"
     ),
     "project_band": (
-        "void(i4[:, ::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], i8, i8,"
-        " i8, f8[:, ::1], i4[::1], i2[:, ::1], u1[::1], u1[:, ::1], f8[:, ::1], i4[:, ::1])"
+        "void(i4[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], i8, i8, i8,"
+        " f8[:, ::1], i4[::1], i2[:, ::1], u1[::1], u1[:, ::1], f8[:, ::1], i4[:, ::1])"
     ),
 }
 _KERNEL_SOURCES = ("_tmrp_kernel.py", "_average_kernel.py", "_pixel_state.py")

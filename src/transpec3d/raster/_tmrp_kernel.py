@@ -86,8 +86,8 @@ def raster_bounds(raster_index):
     return low_x, high_x, low_y, high_y
 
 
-@njit(cache=True)
-def place_on_raster(raster_index, low_x, low_y, y, grid, row_low, row_high):
+@njit(cache=True, fastmath={"nnan"})
+def place_on_raster(raster_index, low_x, low_y, positions, grid, row_low, row_high):
     """Write each point's index into `grid` (pre-filled with -1) at its raster index.
 
     The grid is indexed relative to ``(low_x, low_y)``. Also narrows `row_low` and
@@ -112,8 +112,8 @@ def place_on_raster(raster_index, low_x, low_y, y, grid, row_low, row_high):
             duplicates += 1
         else:
             grid[row, column] = i
-            row_low[row] = min(row_low[row], y[i])
-            row_high[row] = max(row_high[row], y[i])
+            row_low[row] = min(row_low[row], positions[i, 1])
+            row_high[row] = max(row_high[row], positions[i, 1])
     return duplicates, first_duplicate
 
 
@@ -168,7 +168,7 @@ def _candidate(d01, d12, d20, v0, v1, v2):
 
 
 @njit(cache=True, nogil=True)
-def project_band(grid, x, y, v, cell_row_low, cell_row_high, jump_limits, raster_filter,
+def project_band(grid, positions, v, cell_row_low, cell_row_high, jump_limits, raster_filter,
                  band_top, band_bottom, acc_buffer, count_buffer, span_buffer,
                  conflict_buffer, conflict_tiles, image, counts):
     """Project the raster cloud into image rows ``[band_top, band_bottom)`` in place.
@@ -190,12 +190,12 @@ def project_band(grid, x, y, v, cell_row_low, cell_row_high, jump_limits, raster
     conflict_tiles[:] = 0
     # acc, span and conflict need no clearing: a pixel's first candidate initialises acc
     # and span, _finish_band sets conflict.
-    _rasterise_band(grid, x, y, v, cell_row_low, cell_row_high, height, width, band_top,
+    _rasterise_band(grid, positions, v, cell_row_low, cell_row_high, height, width, band_top,
                     band_bottom, jump_limits, raster_filter, False, conflict,
                     conflict_tiles, acc, count, span)
     if _finish_band(width, filtering, acc, count, span, conflict, conflict_tiles,
                     band_image):
-        _rasterise_band(grid, x, y, v, cell_row_low, cell_row_high, height, width,
+        _rasterise_band(grid, positions, v, cell_row_low, cell_row_high, height, width,
                         band_top, band_bottom, jump_limits, raster_filter, True, conflict,
                         conflict_tiles, acc, count, span)
         for pixel in range(pixels):
@@ -215,7 +215,7 @@ def project_band(grid, x, y, v, cell_row_low, cell_row_high, jump_limits, raster
 # division by zero: every total divided by is non-zero.
 @njit(cache=True, fastmath={"nnan", "nsz"}, error_model="numpy")
 def _rasterise_band(
-    grid, x, y, v, cell_row_low, cell_row_high, height, width, band_top, band_bottom,
+    grid, positions, v, cell_row_low, cell_row_high, height, width, band_top, band_bottom,
     jump_limits, raster_filter, conflict_pass, conflict, conflict_tiles, acc, count, span,
 ):
     """Rasterise the 2×2 cells of the raster `grid` (point indices, -1 empty) into a band.
@@ -225,8 +225,10 @@ def _rasterise_band(
     grid : ndarray (RH, RW) int32
         Point index at each raster position (relative to the raster's minimum corner,
         so a point's raster index is its grid column and row).
-    x, y, v : ndarray (N,) float64
-        Image positions and values of the points.
+    positions : ndarray (N, 2) float64
+        Image positions ``(x, y)`` of the points.
+    v : ndarray (N,) float64
+        Values of the points.
     cell_row_low, cell_row_high : ndarray (RH-1,) float64
         Image y extent of each row of cells, to skip rows far from the band.
     height, width : int
@@ -278,7 +280,7 @@ def _rasterise_band(
                     # Skip the next run of cells at once when its corners' box misses
                     # the marked tiles: far cheaper than testing each cell.
                     run_end = cx if _run_touches_marked_tile(
-                        grid, x, y, cy, cx, conflict_tiles, width, band_top, band_bottom,
+                        grid, positions, cy, cx, conflict_tiles, width, band_top, band_bottom,
                     ) else cx + _RUN_MASK + 1
                 if cx < run_end:
                     continue
@@ -289,18 +291,18 @@ def _rasterise_band(
             if min(index_tl, index_tr, index_bl, index_br) >= 0:
                 # All four corners (the usual case): slots TL, TR, BL, BR.
                 present = 4
-                x0, y0, v0 = x[index_tl], y[index_tl], v[index_tl]
-                x1, y1, v1 = x[index_tr], y[index_tr], v[index_tr]
-                x2, y2, v2 = x[index_bl], y[index_bl], v[index_bl]
-                x3, y3, v3 = x[index_br], y[index_br], v[index_br]
+                x0, y0, v0 = positions[index_tl, 0], positions[index_tl, 1], v[index_tl]
+                x1, y1, v1 = positions[index_tr, 0], positions[index_tr, 1], v[index_tr]
+                x2, y2, v2 = positions[index_bl, 0], positions[index_bl, 1], v[index_bl]
+                x3, y3, v3 = positions[index_br, 0], positions[index_br, 1], v[index_br]
             else:
                 present = 0
                 for dy in range(2):
                     for dx in range(2):
                         index = grid[cy + dy, cx + dx]
                         if index >= 0:
-                            corner_x[present] = x[index]
-                            corner_y[present] = y[index]
+                            corner_x[present] = positions[index, 0]
+                            corner_y[present] = positions[index, 1]
                             corner_v[present] = v[index]
                             corner_rx[present] = cx + dx
                             corner_ry[present] = cy + dy
@@ -721,8 +723,8 @@ def _average(n, first_value, sum_weight, sum_weighted_value):
 
 
 @njit(cache=True, fastmath={"nnan"})
-def _run_touches_marked_tile(grid, x, y, cy, first_cx, conflict_tiles, width, band_top,
-                             band_bottom):
+def _run_touches_marked_tile(grid, positions, cy, first_cx, conflict_tiles, width,
+                             band_top, band_bottom):
     """Does the box of the corners of cells ``first_cx ..`` (a run) of row `cy` reach a
     marked tile of the band?"""
     low_x = low_y = np.inf
@@ -731,10 +733,10 @@ def _run_touches_marked_tile(grid, x, y, cy, first_cx, conflict_tiles, width, ba
         for column in range(first_cx, min(first_cx + _RUN_MASK + 2, grid.shape[1])):
             index = grid[row, column]
             if index >= 0:
-                low_x = min(low_x, x[index])
-                high_x = max(high_x, x[index])
-                low_y = min(low_y, y[index])
-                high_y = max(high_y, y[index])
+                low_x = min(low_x, positions[index, 0])
+                high_x = max(high_x, positions[index, 0])
+                low_y = min(low_y, positions[index, 1])
+                high_y = max(high_y, positions[index, 1])
     return (low_x <= high_x and high_y >= band_top - 1 and low_y <= band_bottom
             and _box_touches_marked_tile(conflict_tiles, low_x, high_x, low_y, high_y,
                                          width, band_top, band_bottom))

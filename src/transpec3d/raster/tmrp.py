@@ -105,29 +105,28 @@ def tmrp(
         raise TranspecError(
             f"unknown raster filter {raster_filter!r}; use one of {', '.join(RASTER_FILTERS)}"
         )
-    x, y = positions[:, 0].copy(), positions[:, 1].copy()
-    grid, cell_row_low, cell_row_high = place_points_on_raster(raster_index, y)
+    grid, cell_row_low, cell_row_high = place_points_on_raster(raster_index, positions)
     jump_limits = _value_jump_limits(values, grid, max_value_jump, relative_value_jump)
 
     filter_code = {"none": FILTER_NONE, "min": FILTER_MIN, "max": FILTER_MAX}[raster_filter]
     image = np.empty((height, width))
     counts = np.empty((height if return_counts else 0, width), dtype=np.int32)
-    _project_bands(grid, x, y, values, cell_row_low, cell_row_high, jump_limits,
+    _project_bands(grid, positions, values, cell_row_low, cell_row_high, jump_limits,
                    filter_code, image, counts)
     if return_counts:
         return image, counts
     return image
 
 
-def place_points_on_raster(raster_index, y):
+def place_points_on_raster(raster_index, positions):
     """Validate raster indices and build the dense raster grid.
 
     Parameters
     ----------
     raster_index : array_like, shape (N, 2)
         Raster index ``(rx, ry)`` per point, integers (or integer-valued floats).
-    y : ndarray, shape (N,), float64
-        Image y of each point (px), for the extent of each row of cells.
+    positions : ndarray, shape (N, 2), float64, C-contiguous
+        Image position ``(x, y)`` of each point (px), for the y extent of each row of cells.
 
     Returns
     -------
@@ -138,7 +137,7 @@ def place_points_on_raster(raster_index, y):
         Smallest and largest image y of the points of each row of cells (inf / -inf:
         none).
     """
-    n_points = y.shape[0]
+    n_points = positions.shape[0]
     index = np.asarray(raster_index)
     if index.ndim != 2 or index.shape != (n_points, 2):
         raise TranspecError(f"raster index must have shape ({n_points}, 2), got {index.shape}")
@@ -179,8 +178,8 @@ def place_points_on_raster(raster_index, y):
     grid = np.full((raster_height, raster_width), -1, dtype=np.int32)
     row_low = np.full(raster_height, np.inf)
     row_high = np.full(raster_height, -np.inf)
-    duplicates, first = kernels.place_on_raster(index, low_x, low_y, y, grid, row_low,
-                                                row_high)
+    duplicates, first = kernels.place_on_raster(index, low_x, low_y, positions, grid,
+                                                row_low, row_high)
     if duplicates:
         rx, ry = index[first]
         raise TranspecError(
@@ -218,13 +217,14 @@ def _values_on_raster(values, grid):
     return np.where(grid >= 0, values[np.maximum(grid, 0)], np.nan)
 
 
-def _project_bands(grid, x, y, values, cell_row_low, cell_row_high, jump_limits, filter_code,
-                   image, counts):
+def _project_bands(grid, positions, values, cell_row_low, cell_row_high, jump_limits,
+                   filter_code, image, counts):
     """Run the band kernel over all bands of `image` and `counts`, on several threads.
 
     Worker ``t`` of ``T`` takes bands ``t, t + T, …`` and reuses one band's state for
     them, so memory stays at a few bands and pages are not faulted in again per band. The
-    kernel releases the GIL, so plain Python threads run it in parallel.
+    kernel releases the GIL, so plain Python threads run it in parallel; the calling
+    thread is worker 0.
     """
     height, width = image.shape
     threads = max(1, min(_thread_count(), height // _MIN_BAND_HEIGHT))
@@ -236,18 +236,19 @@ def _project_bands(grid, x, y, values, cell_row_low, cell_row_high, jump_limits,
         buffers = band_buffers(band_height, width, filter_code)
         for band in range(worker, n_bands, threads):
             top = band * band_height
-            kernels.project_band(grid, x, y, values, cell_row_low, cell_row_high,
-                                      jump_limits, filter_code, top,
-                                      min(height, top + band_height), *buffers, image,
-                                      counts)
+            kernels.project_band(grid, positions, values, cell_row_low, cell_row_high,
+                                 jump_limits, filter_code, top, min(height, top + band_height),
+                                 *buffers, image, counts)
 
     if threads == 1:
         run_worker(0)
         return
     from concurrent.futures import ThreadPoolExecutor
 
-    with ThreadPoolExecutor(threads) as pool:
-        for finished in [pool.submit(run_worker, worker) for worker in range(threads)]:
+    with ThreadPoolExecutor(threads - 1) as pool:
+        others = [pool.submit(run_worker, worker) for worker in range(1, threads)]
+        run_worker(0)
+        for finished in others:
             finished.result()
 
 
