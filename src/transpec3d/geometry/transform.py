@@ -68,7 +68,8 @@ def check_rotation(rotation: np.ndarray, name: str = "rotation",
     matrix = np.asarray(rotation, dtype=float)
     if matrix.shape != (3, 3):
         raise TranspecError(f"{name}: expected a 3x3 rotation, got shape {matrix.shape}")
-    orthogonality = np.max(np.abs(matrix.T @ matrix - np.eye(3)))
+    with np.errstate(over="ignore", invalid="ignore"):  # huge entries: inf, refused below
+        orthogonality = np.max(np.abs(matrix.T @ matrix - np.eye(3)))
     if not np.isfinite(orthogonality) or orthogonality > tolerance:
         raise TranspecError(
             f"{name}: rotation is not orthonormal (max |RᵀR - I| = {orthogonality:.3g})"
