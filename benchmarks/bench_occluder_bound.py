@@ -33,7 +33,7 @@ import numpy as np
 
 from bench_annotate import OUT, ensure_capture
 from transpec3d.dataset import groundtruth
-from transpec3d.dataset.occlusion import _clip_to_box, _clip_to_half_space
+from transpec3d.dataset.occlusion import sight_line_span
 from transpec3d.geometry.transform import apply_transform, invert_transform
 from transpec3d.io.yamlio import load_yaml
 from transpec3d.pipeline.annotate import annotate_capture
@@ -123,16 +123,10 @@ def _hidden(points_gt, eye_gt, coverage: TruthCoverage, inputs, plane, params) -
     """Which points' sight lines to `eye_gt` pass a place that may be occupied, tested where
     the pipeline tests them (measuring volume, before the background plane, past a margin)."""
     T_gt_to_wcs = coverage.T_gt_to_wcs
-    length = np.linalg.norm(eye_gt - points_gt, axis=1)
-    low = np.minimum(params.occluder_margin_mm / length, 1.0)
-    high = np.ones(len(points_gt))
+    low, high = sight_line_span(points_gt, eye_gt, T_gt_to_wcs, volume_wcs=inputs.volume_wcs,
+                                plane=plane, margin_mm=params.occluder_margin_mm)
     points_wcs = apply_transform(T_gt_to_wcs, points_gt)
     eye_wcs = apply_transform(T_gt_to_wcs, eye_gt)
-    low, high = _clip_to_box(points_wcs, eye_wcs, *inputs.volume_wcs, low, high)
-    normal, offset = plane
-    side = 1.0 if normal @ eye_wcs + offset >= 0 else -1.0
-    low, high = _clip_to_half_space(side * (points_wcs @ normal + offset),
-                                    side * (eye_wcs @ normal + offset), 0.0, low, high)
     fractions = low[:, None] + (high - low)[:, None] * np.linspace(0.0, 1.0, SAMPLES + 1)
     places = points_wcs[:, None, :] + fractions[..., None] * (eye_wcs - points_wcs)[:, None, :]
     occupied = coverage.may_be_occupied(places.reshape(-1, 3), params.occluder_margin_mm)

@@ -237,29 +237,46 @@ def hidden_by_unmeasured(points_gt: np.ndarray, eye_gt: np.ndarray, coverage: Se
     """
     points = np.ascontiguousarray(points_gt, dtype=np.float64)
     eye = np.asarray(eye_gt, dtype=np.float64)
-    n = len(points)
-    blocked = np.zeros(n, dtype=bool)
-    if n == 0:
+    blocked = np.zeros(len(points), dtype=bool)
+    if len(points) == 0:
         return blocked
-    length = np.linalg.norm(eye - points, axis=1)
-    low = np.minimum(margin_mm / np.maximum(length, 1e-12), 1.0)
-    high = np.ones(n)
-    points_wcs = apply_transform(T_gt_to_wcs, points)
-    eye_wcs = apply_transform(T_gt_to_wcs, eye)
-    if volume_wcs is not None:
-        low, high = _clip_to_box(points_wcs, eye_wcs, *volume_wcs, low, high)
-    else:
-        low, high = _clip_to_half_space(points[:, 2], eye[2], coverage.near_mm, low, high)
-    if plane is not None:
-        normal, offset = plane
-        side = 1.0 if normal @ eye_wcs + offset >= 0 else -1.0
-        low, high = _clip_to_half_space(side * (points_wcs @ normal + offset),
-                                        side * (eye_wcs @ normal + offset), 0.0, low, high)
+    low, high = sight_line_span(points, eye, T_gt_to_wcs, volume_wcs=volume_wcs, plane=plane,
+                                margin_mm=margin_mm, near_mm=coverage.near_mm)
     sight_lines_blocked(points, eye, np.ascontiguousarray(low), np.ascontiguousarray(high),
                         coverage.camera, coverage.open_from_mm, coverage.right_depth,
                         coverage.base_mm, coverage.right_shift, float(margin_mm), _STEP_PX,
                         blocked)
     return blocked
+
+
+def sight_line_span(points_gt: np.ndarray, eye_gt: np.ndarray, T_gt_to_wcs: np.ndarray, *,
+                    volume_wcs=None, plane=None, margin_mm: float = 1.0,
+                    near_mm: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The part of each sight line where an occluder is looked for.
+
+    Parameters are those of :func:`hidden_by_unmeasured`; `near_mm` (gt z) bounds the lines
+    instead of the measuring volume when there is none.
+
+    Returns
+    -------
+    low, high : ndarray (N,)
+        Fractions of the way from each point to `eye_gt`; empty where ``high <= low``.
+    """
+    length = np.linalg.norm(eye_gt - points_gt, axis=1)
+    low = np.minimum(margin_mm / np.maximum(length, 1e-12), 1.0)
+    high = np.ones(len(points_gt))
+    points_wcs = apply_transform(T_gt_to_wcs, points_gt)
+    eye_wcs = apply_transform(T_gt_to_wcs, eye_gt)
+    if volume_wcs is not None:
+        low, high = _clip_to_box(points_wcs, eye_wcs, *volume_wcs, low, high)
+    else:
+        low, high = _clip_to_half_space(points_gt[:, 2], eye_gt[2], near_mm, low, high)
+    if plane is not None:
+        normal, offset = plane
+        side = 1.0 if normal @ eye_wcs + offset >= 0 else -1.0
+        low, high = _clip_to_half_space(side * (points_wcs @ normal + offset),
+                                        side * (eye_wcs @ normal + offset), 0.0, low, high)
+    return low, high
 
 
 def measured_by_active_stereo(positions_px: np.ndarray, depth_mm: np.ndarray,
