@@ -295,12 +295,10 @@ def annotate_scene(inputs: SceneInputs, rig: Rig, params: AnnotateParams = Annot
                             (height, width), params)
     times["tmrp_right"] = time.perf_counter() - clock
 
-    withheld0 = withheld1 = None
+    withheld0 = None
     if params.mask_unmeasured_occluders:
         clock = time.perf_counter()
         withheld0 = _withheld(positions0, disparity, raster_index, valid, left, disparity0,
-                              params)
-        withheld1 = _withheld(positions1, disparity, raster_index, valid, right, disparity1,
                               params)
         stats["pixels_withheld_left"] = int(np.count_nonzero(withheld0))
         times["withheld"] = time.perf_counter() - clock
@@ -314,7 +312,8 @@ def annotate_scene(inputs: SceneInputs, rig: Rig, params: AnnotateParams = Annot
         fill1 = ~np.isfinite(disparity1) & np.isfinite(fill_right)
         if withheld0 is not None:
             fill0 &= ~withheld0
-            fill1 &= ~withheld1
+            fill1 &= ~_withheld(positions1, disparity, raster_index, valid, right, disparity1,
+                                params)
         disparity0 = np.where(fill0, fill_left, disparity0)
         disparity1 = np.where(fill1, fill_right, disparity1)
         times["fill"] = time.perf_counter() - clock
