@@ -1,7 +1,7 @@
-"""Per-pixel weighted averaging of the simple splat's candidates.
+"""Per-pixel weighted averaging of candidates: the simple splat finishes its image with
+:func:`finish_average`, TMRP's kernel calls :func:`pixel_average` while it finishes a band.
 
-The state layout and the reduction rule are in :mod:`._pixel_state`; TMRP's kernel applies
-the same rule while it finishes a band.
+The state layout and the reduction rule are in :mod:`._pixel_state`.
 """
 
 from __future__ import annotations
@@ -16,12 +16,21 @@ from transpec3d.raster._pixel_state import FIRST_VALUE, SUM_WEIGHT, SUM_WEIGHTED
 def finish_average(acc, count, image):
     """Write the final value of every pixel into `image` (flat, ``(P,)``), NaN if none."""
     for pixel in range(count.shape[0]):
-        n = count[pixel]
-        if n == 0:
-            image[pixel] = np.nan
-        elif n == 1:
-            image[pixel] = acc[pixel, FIRST_VALUE]
-        elif acc[pixel, SUM_WEIGHT] == 0.0:
-            image[pixel] = np.nan
-        else:
-            image[pixel] = acc[pixel, SUM_WEIGHTED_VALUE] / acc[pixel, SUM_WEIGHT]
+        image[pixel] = pixel_average(count[pixel], acc[pixel, FIRST_VALUE],
+                                     acc[pixel, SUM_WEIGHT], acc[pixel, SUM_WEIGHTED_VALUE])
+
+
+@njit(cache=True, inline="always")
+def pixel_average(n, first_value, sum_weight, sum_weighted_value):
+    """A pixel's value from its `n` candidates' sums, as :mod:`._pixel_state` describes.
+
+    Scalar arguments only, so that kernels can call it per pixel without reference
+    counting.
+    """
+    if n == 0:
+        return np.nan
+    if n == 1:
+        return first_value
+    if sum_weight == 0.0:
+        return np.nan
+    return sum_weighted_value / sum_weight

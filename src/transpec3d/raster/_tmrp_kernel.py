@@ -44,6 +44,7 @@ import math
 import numpy as np
 from numba import njit
 
+from transpec3d.raster._average_kernel import pixel_average
 from transpec3d.raster._pixel_state import (
     FILTER_MAX,
     FILTER_MIN,
@@ -200,9 +201,9 @@ def project_band(grid, positions, v, cell_row_low, cell_row_high, jump_limits, r
                         conflict_tiles, acc, count, span)
         for pixel in range(pixels):
             if conflict[pixel]:
-                band_image[pixel] = _average(count[pixel], acc[pixel, FIRST_VALUE],
-                                             acc[pixel, SUM_WEIGHT],
-                                             acc[pixel, SUM_WEIGHTED_VALUE])
+                band_image[pixel] = pixel_average(count[pixel], acc[pixel, FIRST_VALUE],
+                                                  acc[pixel, SUM_WEIGHT],
+                                                  acc[pixel, SUM_WEIGHTED_VALUE])
     if counts.shape[0]:
         counts[band_top:band_bottom] = count.reshape(band_bottom - band_top, width)
 
@@ -705,21 +706,9 @@ def _finish_band(width, filtering, acc, count, span, conflict, conflict_tiles, i
                                (pixel % width) >> TILE_SHIFT] = 1
                 count[pixel] = 0
                 continue
-        image[pixel] = _average(n, acc[pixel, FIRST_VALUE], acc[pixel, SUM_WEIGHT],
-                                acc[pixel, SUM_WEIGHTED_VALUE])
+        image[pixel] = pixel_average(n, acc[pixel, FIRST_VALUE], acc[pixel, SUM_WEIGHT],
+                                     acc[pixel, SUM_WEIGHTED_VALUE])
     return marked
-
-
-@njit(cache=True, inline="always")
-def _average(n, first_value, sum_weight, sum_weighted_value):
-    """A pixel's value from its candidates' sums, as :mod:`._pixel_state` describes."""
-    if n == 0:
-        return np.nan
-    if n == 1:
-        return first_value
-    if sum_weight == 0.0:
-        return np.nan
-    return sum_weighted_value / sum_weight
 
 
 @njit(cache=True, fastmath={"nnan"})
