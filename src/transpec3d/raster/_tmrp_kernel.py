@@ -34,7 +34,14 @@ use half the absolute cross products instead of the reference's Heron formula, w
 cancels to NaN on some edges.
 
 The pixel state of a band (``acc``, ``count``, ``span``; never cleared but ``count``, a
-pixel's first candidate sets the rest) is laid out as :mod:`._pixel_state` describes.
+pixel's first candidate sets the rest) is laid out as :mod:`._pixel_state` describes, with
+one shortcut: a pixel whose first candidates are the pair of an ordinary cell (about nine
+in ten pixels, and most get no other) keeps them lazily. The first pass writes only the
+pair's two sums into ``acc`` and sets ``count`` to ``~cell`` (negative; ``cell = cy *
+(RW - 1) + cx``). Should another candidate come, the pair is computed again from the cell
+and written into ``acc`` and ``span`` first, exactly as it would have been;
+:func:`_finish_band` divides the sums of the pixels still lazy (two candidates of one cell
+cannot conflict).
 """
 
 from __future__ import annotations
@@ -263,6 +270,8 @@ def _rasterise_band(
     # checked only when the cell is not ordinary.
     triangle_box = np.empty((4, 4), dtype=np.int64)
     minimum = raster_filter == FILTER_MIN
+    filtering = raster_filter != FILTER_NONE
+    cells_per_row = grid.shape[1] - 1
     run_end = 0  # the conflict pass skips cells cx < run_end of the row
     for cy in range(grid.shape[0] - 1):
         # Its triangles cover rows floor(low) .. ceil(high); inf / -inf: an empty row.
@@ -285,6 +294,7 @@ def _rasterise_band(
                     ) else cx + _RUN_MASK + 1
                 if cx < run_end:
                     continue
+            cell = cy * cells_per_row + cx
             index_tl, index_tr = grid[cy, cx], grid[cy, cx + 1]
             index_bl, index_br = grid[cy + 1, cx], grid[cy + 1, cx + 1]
             # The corners as scalars: the compiler then keeps them in registers and hoists
@@ -340,7 +350,7 @@ def _rasterise_band(
                 last_x = math.floor(cell_high_x + _BOX_MARGIN)
                 first_y = math.ceil(cell_low_y - _BOX_MARGIN)
                 last_y = math.floor(cell_high_y + _BOX_MARGIN)
-                orientation = 1.0 if _twice_area(x0, y0, x1, y1, x2, y2) > 0.0 else -1.0
+                orientation = _orientation(x0, y0, x1, y1, x2, y2)
             else:
                 # Four corners: both diagonals, four overlapping triangles. Three: one
                 # triangle of the present corners in TL, TR, BL, BR order (the compaction
@@ -428,97 +438,86 @@ def _rasterise_band(
                     if conflict_pass and conflict[pixel] == 0:
                         continue
                     px = float(px_int)
-                    f0 = _edge_sign(px, py, x0, y0, x1, y1)
-                    f1 = _edge_sign(px, py, x1, y1, x2, y2)
-                    f2 = _edge_sign(px, py, x2, y2, x3, y3)
-                    f3 = _edge_sign(px, py, x3, y3, x0, y0)
-                    g0 = _edge_sign(px, py, x2, y2, x0, y0)
-                    g1 = _edge_sign(px, py, x3, y3, x1, y1)
-                    g2 = _edge_sign(px, py, x0, y0, x2, y2)
-                    g3 = _edge_sign(px, py, x1, y1, x3, y3)
+                    n = count[pixel]
+                    if fast_cell and n == 0:
+                        # The usual pixel: the pair is kept lazily. Nothing computed here
+                        # is used below, so that the compiler need not keep it in
+                        # registers (or spill it) for the rare other pixels.
+                        f0, f1, f2, f3, g0, g1, g2, g3 = _cell_edges(px, py, x0, y0, x1, y1,
+                                                                     x2, y2, x3, y3)
+                        (found, value_a, weight_a, _, value_b, weight_b,
+                         _) = _ordinary_pair(f0, f1, f2, f3, g0, g1, g2, g3, orientation,
+                                             v0, v1, v2, v3)
+                        if found:
+                            # Only the sums: the division waits for _finish_band, off the
+                            # chain of dependent operations of this loop.
+                            count[pixel] = ~cell
+                            acc[pixel, SUM_WEIGHT] = weight_a + weight_b
+                            acc[pixel, SUM_WEIGHTED_VALUE] = (weight_a * value_a
+                                                              + weight_b * value_b)
+                            continue
+                    f0, f1, f2, f3, g0, g1, g2, g3 = _cell_edges(px, py, x0, y0, x1, y1, x2,
+                                                                 y2, x3, y3)
+                    found = False
                     if fast_cell:
-                        # Triangles 0 (TL,TR,BL) and 1 (TR,BL,BR) lie on either side of
-                        # the diagonal TR-BL (edge f1), 3 (BR,TL,TR) and 2 (BL,BR,TL) of
-                        # BR-TL (f3). Triangles 0 and 3 turn like the cell (orientation),
-                        # 1 and 2 the other way; a cell without slivers keeps rounding
-                        # from reversing all three signs of a triangle, so a pixel off
-                        # both diagonals can only be in triangle 0 or 1 as f1 says, and in
-                        # 3 or 2 as f3 says: the exact tests of the other triangles fail.
-                        side_a = f1 * orientation
-                        side_b = f3 * orientation
-                        up_a = side_a > 0.0
-                        up_b = side_b > 0.0
-                        in_a = ((f0 * orientation >= 0.0) & (g0 * orientation >= 0.0)
-                                if up_a else
-                                (f2 * orientation <= 0.0) & (g1 * orientation <= 0.0))
-                        in_b = ((f0 * orientation >= 0.0) & (g3 * orientation >= 0.0)
-                                if up_b else
-                                (f2 * orientation <= 0.0) & (g2 * orientation <= 0.0))
-                        if (side_a != 0.0) & (side_b != 0.0) & in_a & in_b:
-                            # Both candidates as _candidate computes them, from the areas
-                            # opposite each vertex of the triangle and the vertex values,
-                            # in its vertex order (other pixels take the general way).
-                            a0 = abs(f1) if up_a else abs(f2)
-                            a1 = abs(g0) if up_a else abs(g1)
-                            a2 = abs(f0) if up_a else abs(f1)
-                            va0 = v0 if up_a else v1
-                            va1 = v1 if up_a else v2
-                            va2 = v2 if up_a else v3
-                            triangle_a = 1 - up_a
-                            triangle_b = 2 + up_b
-                            inverse_a = 1.0 / (a0 + a1 + a2)
-                            value_a = (va0 * (a0 * inverse_a) + va1 * (a1 * inverse_a)
-                                       + va2 * (a2 * inverse_a))
-                            a01 = max(a0, a1)
-                            weight_a = max(a01, a2) * inverse_a
-                            vertex_a = 2 * (a2 >= a01) + (a2 < a01) * (a1 >= a0)
-                            b0 = abs(f0) if up_b else abs(f3)
-                            b1 = abs(g3) if up_b else abs(g2)
-                            b2 = abs(f3) if up_b else abs(f2)
-                            vb0 = v3 if up_b else v2
-                            vb1 = v0 if up_b else v3
-                            vb2 = v1 if up_b else v0
-                            inverse_b = 1.0 / (b0 + b1 + b2)
-                            value_b = (vb0 * (b0 * inverse_b) + vb1 * (b1 * inverse_b)
-                                       + vb2 * (b2 * inverse_b))
-                            b01 = max(b0, b1)
-                            weight_b = max(b01, b2) * inverse_b
-                            vertex_b = 2 * (b2 >= b01) + (b2 < b01) * (b1 >= b0)
-                            # Slots TL, TR, BL, BR are raster (cx, cy) + (k & 1, k >> 1).
-                            k = (triangle_a + vertex_a) & 3
-                            rx_a, ry_a = cx + (k & 1), cy + (k >> 1)
-                            k = (triangle_b + vertex_b) & 3
-                            rx_b, ry_b = cx + (k & 1), cy + (k >> 1)
-                            n = count[pixel]
-                            count[pixel] = n + 2
-                            if n == 0:
-                                acc[pixel, FIRST_VALUE] = value_a
-                                acc[pixel, SUM_WEIGHT] = weight_a + weight_b
-                                acc[pixel, SUM_WEIGHTED_VALUE] = (weight_a * value_a
-                                                                  + weight_b * value_b)
-                                if raster_filter == FILTER_NONE:
-                                    continue
-                                reference, ref_rx, ref_ry = value_a, rx_a, ry_a
-                                low_rx, high_rx = min(rx_a, rx_b), max(rx_a, rx_b)
-                                low_ry, high_ry = min(ry_a, ry_b), max(ry_a, ry_b)
-                            else:
-                                acc[pixel, SUM_WEIGHT] = (acc[pixel, SUM_WEIGHT] + weight_a
-                                                          + weight_b)
-                                acc[pixel, SUM_WEIGHTED_VALUE] = (
-                                    acc[pixel, SUM_WEIGHTED_VALUE] + weight_a * value_a
-                                    + weight_b * value_b)
-                                if raster_filter == FILTER_NONE:
-                                    continue
-                                reference = acc[pixel, REFERENCE_VALUE]
-                                ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
-                                if (value_a < reference if minimum else value_a > reference):
-                                    reference, ref_rx, ref_ry = value_a, rx_a, ry_a
-                                low_rx = min(span[pixel, LOW_RX], rx_a, rx_b)
-                                high_rx = max(span[pixel, HIGH_RX], rx_a, rx_b)
-                                low_ry = min(span[pixel, LOW_RY], ry_a, ry_b)
-                                high_ry = max(span[pixel, HIGH_RY], ry_a, ry_b)
-                            if (value_b < reference if minimum else value_b > reference):
-                                reference, ref_rx, ref_ry = value_b, rx_b, ry_b
+                        (found, value_a, weight_a, slot_a, value_b, weight_b,
+                         slot_b) = _ordinary_pair(f0, f1, f2, f3, g0, g1, g2, g3,
+                                                  orientation, v0, v1, v2, v3)
+                    if n < 0 or found:
+                        # Into acc and span: the pair kept lazily (first, as it came
+                        # first), then this cell's pair.
+                        if n > 0:
+                            first_value = acc[pixel, FIRST_VALUE]
+                            sum_weight = acc[pixel, SUM_WEIGHT]
+                            sum_weighted_value = acc[pixel, SUM_WEIGHTED_VALUE]
+                        else:
+                            first_value = sum_weight = sum_weighted_value = 0.0
+                        if n > 0 and filtering:
+                            reference = acc[pixel, REFERENCE_VALUE]
+                            ref_rx, ref_ry = int(span[pixel, REF_RX]), int(span[pixel, REF_RY])
+                            low_rx, high_rx = int(span[pixel, LOW_RX]), int(span[pixel, HIGH_RX])
+                            low_ry, high_ry = int(span[pixel, LOW_RY]), int(span[pixel, HIGH_RY])
+                        else:
+                            reference = 0.0
+                            ref_rx = ref_ry = low_rx = high_rx = low_ry = high_ry = 0
+                        if n < 0:
+                            lazy_cy, lazy_cx = divmod(~n, cells_per_row)
+                            index_tl = grid[lazy_cy, lazy_cx]
+                            index_tr = grid[lazy_cy, lazy_cx + 1]
+                            index_bl = grid[lazy_cy + 1, lazy_cx]
+                            index_br = grid[lazy_cy + 1, lazy_cx + 1]
+                            lx0, ly0 = positions[index_tl, 0], positions[index_tl, 1]
+                            lx1, ly1 = positions[index_tr, 0], positions[index_tr, 1]
+                            lx2, ly2 = positions[index_bl, 0], positions[index_bl, 1]
+                            lx3, ly3 = positions[index_br, 0], positions[index_br, 1]
+                            lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3 = _cell_edges(
+                                px, py, lx0, ly0, lx1, ly1, lx2, ly2, lx3, ly3)
+                            (_, lazy_value_a, lazy_weight_a, lazy_slot_a, lazy_value_b,
+                             lazy_weight_b, lazy_slot_b) = _ordinary_pair(
+                                lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3,
+                                _orientation(lx0, ly0, lx1, ly1, lx2, ly2), v[index_tl],
+                                v[index_tr], v[index_bl], v[index_br])
+                            (n, first_value, sum_weight, sum_weighted_value, reference,
+                             ref_rx, ref_ry, low_rx, high_rx, low_ry, high_ry) = _add_pair(
+                                0, first_value, sum_weight, sum_weighted_value, reference,
+                                ref_rx, ref_ry, low_rx, high_rx, low_ry, high_ry,
+                                lazy_value_a, lazy_weight_a, lazy_cx + (lazy_slot_a & 1),
+                                lazy_cy + (lazy_slot_a >> 1), lazy_value_b, lazy_weight_b,
+                                lazy_cx + (lazy_slot_b & 1), lazy_cy + (lazy_slot_b >> 1),
+                                minimum)
+                        if found:
+                            (n, first_value, sum_weight, sum_weighted_value, reference,
+                             ref_rx, ref_ry, low_rx, high_rx, low_ry, high_ry) = _add_pair(
+                                n, first_value, sum_weight, sum_weighted_value, reference,
+                                ref_rx, ref_ry, low_rx, high_rx, low_ry, high_ry,
+                                value_a, weight_a, cx + (slot_a & 1), cy + (slot_a >> 1),
+                                value_b, weight_b, cx + (slot_b & 1), cy + (slot_b >> 1),
+                                minimum)
+                        count[pixel] = n
+                        acc[pixel, FIRST_VALUE] = first_value
+                        acc[pixel, SUM_WEIGHT] = sum_weight
+                        acc[pixel, SUM_WEIGHTED_VALUE] = sum_weighted_value
+                        if filtering:
                             acc[pixel, REFERENCE_VALUE] = reference
                             span[pixel, REF_RX] = ref_rx
                             span[pixel, REF_RY] = ref_ry
@@ -526,6 +525,7 @@ def _rasterise_band(
                             span[pixel, HIGH_RX] = high_rx
                             span[pixel, LOW_RY] = low_ry
                             span[pixel, HIGH_RY] = high_ry
+                        if found:
                             continue
                     inside = triangles_on & (
                         _inside(f0, f1, g0) | (_inside(f1, f2, g1) << 1)
@@ -598,6 +598,109 @@ def _rasterise_band(
 def _inside(d01, d12, d20):
     """1 if the edge signs put the pixel inside or on the triangle (no mixed signs)."""
     return int((min(d01, d12, d20) >= 0.0) | (max(d01, d12, d20) <= 0.0))
+
+
+@njit(cache=True, inline="always")
+def _cell_edges(px, py, x0, y0, x1, y1, x2, y2, x3, y3):
+    """The eight edge signs of pixel (px, py) for a cell's corner slots 0-3.
+
+    ``f[k]`` is the edge slot k → k+1, ``g[k]`` slot k+2 → k (indices mod 4), each with
+    the pivot the reference uses; triangle t of a full cell has the edges f[t], f[t+1]
+    and g[t].
+    """
+    return (_edge_sign(px, py, x0, y0, x1, y1), _edge_sign(px, py, x1, y1, x2, y2),
+            _edge_sign(px, py, x2, y2, x3, y3), _edge_sign(px, py, x3, y3, x0, y0),
+            _edge_sign(px, py, x2, y2, x0, y0), _edge_sign(px, py, x3, y3, x1, y1),
+            _edge_sign(px, py, x0, y0, x2, y2), _edge_sign(px, py, x1, y1, x3, y3))
+
+
+@njit(cache=True, inline="always")
+def _orientation(x0, y0, x1, y1, x2, y2):
+    """1.0 if triangle (0, 1, 2) turns counter-clockwise (positive twice area), else -1.0."""
+    return 1.0 if _twice_area(x0, y0, x1, y1, x2, y2) > 0.0 else -1.0
+
+
+@njit(cache=True, inline="always")
+def _ordinary_pair(f0, f1, f2, f3, g0, g1, g2, g3, orientation, v0, v1, v2, v3):
+    """The two candidates of an ordinary cell at a pixel off both of its diagonals.
+
+    Triangles 0 (TL,TR,BL) and 1 (TR,BL,BR) lie on either side of the diagonal TR-BL
+    (edge f1), 3 (BR,TL,TR) and 2 (BL,BR,TL) on either side of BR-TL (f3). Triangles 0
+    and 3 turn like the cell (`orientation`), 1 and 2 the other way; a cell without
+    slivers keeps rounding from reversing all three signs of a triangle, so a pixel off
+    both diagonals can only be in triangle 0 or 1 as f1 says, and in 3 or 2 as f3 says:
+    the exact tests of the other triangles fail. Both candidates are computed as
+    :func:`_candidate` does, from the areas opposite each vertex in its vertex order.
+
+    Parameters are the pixel's edge signs (:func:`_cell_edges`), the cell's orientation
+    and its corner values in slot order. Returns ``(found, value_a, weight_a, slot_a,
+    value_b, weight_b, slot_b)``: candidate a of the diagonal TR-BL, b of BR-TL, each with
+    the slot (0-3: TL, TR, BL, BR) of its raster index; ``found`` is False for a pixel on
+    a diagonal or outside a triangle, which takes the general way.
+    """
+    side_a = f1 * orientation
+    side_b = f3 * orientation
+    up_a = side_a > 0.0
+    up_b = side_b > 0.0
+    in_a = ((f0 * orientation >= 0.0) & (g0 * orientation >= 0.0) if up_a else
+            (f2 * orientation <= 0.0) & (g1 * orientation <= 0.0))
+    in_b = ((f0 * orientation >= 0.0) & (g3 * orientation >= 0.0) if up_b else
+            (f2 * orientation <= 0.0) & (g2 * orientation <= 0.0))
+    found = (side_a != 0.0) & (side_b != 0.0) & in_a & in_b
+    a0 = abs(f1) if up_a else abs(f2)
+    a1 = abs(g0) if up_a else abs(g1)
+    a2 = abs(f0) if up_a else abs(f1)
+    va0 = v0 if up_a else v1
+    va1 = v1 if up_a else v2
+    va2 = v2 if up_a else v3
+    inverse_a = 1.0 / (a0 + a1 + a2)
+    value_a = va0 * (a0 * inverse_a) + va1 * (a1 * inverse_a) + va2 * (a2 * inverse_a)
+    a01 = max(a0, a1)
+    weight_a = max(a01, a2) * inverse_a
+    vertex_a = 2 * (a2 >= a01) + (a2 < a01) * (a1 >= a0)
+    b0 = abs(f0) if up_b else abs(f3)
+    b1 = abs(g3) if up_b else abs(g2)
+    b2 = abs(f3) if up_b else abs(f2)
+    vb0 = v3 if up_b else v2
+    vb1 = v0 if up_b else v3
+    vb2 = v1 if up_b else v0
+    inverse_b = 1.0 / (b0 + b1 + b2)
+    value_b = vb0 * (b0 * inverse_b) + vb1 * (b1 * inverse_b) + vb2 * (b2 * inverse_b)
+    b01 = max(b0, b1)
+    weight_b = max(b01, b2) * inverse_b
+    vertex_b = 2 * (b2 >= b01) + (b2 < b01) * (b1 >= b0)
+    # Triangle t's vertex k is slot (t + k) mod 4.
+    return (found, value_a, weight_a, (1 - up_a + vertex_a) & 3, value_b, weight_b,
+            (2 + up_b + vertex_b) & 3)
+
+
+@njit(cache=True, inline="always")
+def _add_pair(n, first_value, sum_weight, sum_weighted_value, reference, ref_rx, ref_ry,
+              low_rx, high_rx, low_ry, high_ry, value_a, weight_a, rx_a, ry_a, value_b,
+              weight_b, rx_b, ry_b, minimum):
+    """A pixel's state (:mod:`._pixel_state`, as scalars) after candidates a, then b.
+
+    `n` is the pixel's candidate count before them (0: the other state is ignored);
+    returns ``(n + 2, first_value, …, high_ry)`` in the order of the arguments.
+    """
+    if n == 0:
+        first_value = value_a
+        sum_weight = weight_a + weight_b
+        sum_weighted_value = weight_a * value_a + weight_b * value_b
+        reference, ref_rx, ref_ry = value_a, rx_a, ry_a
+        low_rx, high_rx = min(rx_a, rx_b), max(rx_a, rx_b)
+        low_ry, high_ry = min(ry_a, ry_b), max(ry_a, ry_b)
+    else:
+        sum_weight = sum_weight + weight_a + weight_b
+        sum_weighted_value = sum_weighted_value + weight_a * value_a + weight_b * value_b
+        if value_a < reference if minimum else value_a > reference:
+            reference, ref_rx, ref_ry = value_a, rx_a, ry_a
+        low_rx, high_rx = min(low_rx, rx_a, rx_b), max(high_rx, rx_a, rx_b)
+        low_ry, high_ry = min(low_ry, ry_a, ry_b), max(high_ry, ry_a, ry_b)
+    if value_b < reference if minimum else value_b > reference:
+        reference, ref_rx, ref_ry = value_b, rx_b, ry_b
+    return (n + 2, first_value, sum_weight, sum_weighted_value, reference, ref_rx, ref_ry,
+            low_rx, high_rx, low_ry, high_ry)
 
 
 @njit(cache=True, inline="always")
@@ -694,6 +797,13 @@ def _finish_band(width, filtering, acc, count, span, conflict, conflict_tiles, i
         n = count[pixel]
         if filtering:
             conflict[pixel] = 0
+        if n < 0:
+            # A pair kept lazily: only its sums are in acc.
+            count[pixel] = 2
+            image[pixel] = pixel_average(2, 0.0, acc[pixel, SUM_WEIGHT],
+                                         acc[pixel, SUM_WEIGHTED_VALUE])
+            continue
+        if filtering:
             if n > 1 and (
                 span[pixel, HIGH_RX] - span[pixel, REF_RX] > 1
                 or span[pixel, REF_RX] - span[pixel, LOW_RX] > 1
