@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from transpec3d.errors import TranspecError
 from transpec3d.io.bbf import read_bbf
 from transpec3d.io.ply import read_ply
+from transpec3d.raster._pixel_state import BandStatePool
 from transpec3d.raster.tmrp import tmrp
 
 # Every test here runs with the ahead-of-time and the JIT kernels (tests/raster/conftest.py).
@@ -447,3 +448,26 @@ def test_cells_agree_bit_for_bit_with_the_triangles_written_out(seed, raster_fil
     expected, expected_counts = tmrp_by_hand(positions, values, raster, shape, raster_filter)
     np.testing.assert_array_equal(counts, expected_counts)
     np.testing.assert_array_equal(image, expected)
+
+
+@pytest.mark.parametrize("raster_filter", ["min", "max"])
+def test_a_full_candidate_log_is_enlarged_and_the_band_redone(raster_filter, monkeypatch):
+    # A fold puts many candidates far apart in the raster into the same pixels: their
+    # filtering needs the candidate log, here given no room at first.
+    positions, values, raster_index = conformance_cloud()
+    expected, expected_counts = tmrp(positions, values, raster_index, CONFORMANCE_SHAPE,
+                                     raster_filter, return_counts=True)
+    monkeypatch.setattr("transpec3d.raster._pixel_state.LOG_ENTRIES_PER_PIXEL", 0.0)
+    monkeypatch.setattr("transpec3d.raster.tmrp._BAND_STATES", BandStatePool())
+    image, counts = tmrp(positions, values, raster_index, CONFORMANCE_SHAPE, raster_filter,
+                         return_counts=True)
+    np.testing.assert_array_equal(counts, expected_counts)
+    np.testing.assert_array_equal(image, expected)
+
+
+def test_raster_indices_beyond_int32_are_taken_relative_to_their_minimum():
+    positions, values, raster_index = conformance_cloud()
+    expected = tmrp(positions, values, raster_index, CONFORMANCE_SHAPE, "max")
+    far = raster_index.astype(np.int64) + np.array([3 << 40, -(5 << 33)])
+    np.testing.assert_array_equal(tmrp(positions, values, far, CONFORMANCE_SHAPE, "max"),
+                                  expected)

@@ -20,13 +20,14 @@ from pathlib import Path
 COMPILED_MODULE = "_tmrp_aot"
 # Exported kernels and their signatures (every array C-contiguous, as the callers pass).
 EXPORTS = {
-    "raster_bounds": "UniTuple(i8, 4)(i8[:, ::1])",
+    "raster_bounds": "UniTuple(i8, 4)(i4[:, ::1])",
     "place_on_raster": (
-        "UniTuple(i8, 2)(i8[:, ::1], i8, i8, f8[:, ::1], i4[:, ::1], f8[::1], f8[::1])"
+        "UniTuple(i8, 2)(i4[:, ::1], i8, i8, f8[:, ::1], i4[:, ::1], f8[::1], f8[::1])"
     ),
     "project_band": (
-        "void(i4[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], i8, i8, i8,"
-        " f8[:, ::1], i4[::1], i2[:, ::1], u1[::1], u1[:, ::1], f8[:, ::1], i4[:, ::1])"
+        "i8(i4[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], i8, i8, i8,"
+        " f8[:, ::1], i4[::1], i2[:, ::1], i4[::1], i4[::1], f8[::1], f8[::1], i2[:, ::1],"
+        " i4[::1], f8[:, ::1], i4[:, ::1])"
     ),
 }
 _KERNEL_SOURCES = ("_tmrp_kernel.py", "_average_kernel.py", "_pixel_state.py")

@@ -29,7 +29,11 @@ def check_points(positions, values) -> tuple[np.ndarray, np.ndarray]:
             f"values must have shape ({positions.shape[0]},) like the positions, got {values.shape}"
         )
     for name, array in (("positions", positions), ("values", values)):
-        if np.isfinite(array).all():  # the common case, cheaply; details only on failure
+        # The common case, cheaply: a sum is finite when every term is (unless it
+        # overflows, which the exact test below then clears). Details only on failure.
+        with np.errstate(over="ignore", invalid="ignore"):
+            total = array.sum()
+        if np.isfinite(total):
             continue
         bad = ~np.isfinite(array)
         if bad.ndim == 2:

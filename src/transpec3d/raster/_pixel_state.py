@@ -25,6 +25,8 @@ raster indices.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 FIRST_VALUE = 0
@@ -47,10 +49,12 @@ LOW_RY = 4
 HIGH_RY = 5
 N_SPAN_COLUMNS = 6
 
-TILE_SHIFT = 3  # conflict tiles of 8×8 pixels
+# Log entries per band pixel that band_buffers provides (the kernel reports when a band
+# needs more).
+LOG_ENTRIES_PER_PIXEL = 0.5
 
 
-def band_buffers(band_height, width, raster_filter):
+def band_buffers(band_height, width, raster_filter, log_entries=None):
     """Allocate the TMRP pixel state of one band (contents undefined; cleared per band).
 
     Parameters
@@ -59,22 +63,65 @@ def band_buffers(band_height, width, raster_filter):
         Rows and columns of the band, pixels.
     raster_filter : int
         ``FILTER_NONE``, ``FILTER_MIN`` or ``FILTER_MAX``.
+    log_entries : int, optional
+        Capacity of the candidate log (default: ``LOG_ENTRIES_PER_PIXEL`` per pixel).
 
     Returns
     -------
     tuple of ndarray
         ``acc`` (P, 3 or 4) float64, ``count`` (P,) int32, ``span`` (P or 0, 6) int16,
-        ``conflict`` (P or 0,) uint8 and ``conflict_tiles`` (tile rows, tile columns)
-        uint8, with ``P = band_height * width``.
+        ``log_head``, ``log_tail`` (P or 0,) int32, and the log: ``log_value``,
+        ``log_weight`` (C,) float64, ``log_raster`` (C, 2) int16, ``log_next`` (C,) int32,
+        with ``P = band_height * width`` and C entries (0 without a filter).
     """
     pixels = band_height * width
     filtering = raster_filter != FILTER_NONE
-    tile = 1 << TILE_SHIFT
+    chained = pixels if filtering else 0
+    if log_entries is None:
+        log_entries = int(LOG_ENTRIES_PER_PIXEL * pixels)
+    log_entries = log_entries if filtering else 0
     return (
         np.empty((pixels, N_FILTER_ACC_COLUMNS if filtering else N_AVERAGE_COLUMNS)),
         np.empty(pixels, dtype=np.int32),
-        np.empty((pixels if filtering else 0, N_SPAN_COLUMNS), dtype=np.int16),
-        np.empty(pixels if filtering else 0, dtype=np.uint8),
-        np.empty(((band_height + tile - 1) // tile, (width + tile - 1) // tile),
-                 dtype=np.uint8),
+        np.empty((chained, N_SPAN_COLUMNS), dtype=np.int16),
+        np.empty(chained, dtype=np.int32),
+        np.empty(chained, dtype=np.int32),
+        np.empty(log_entries),
+        np.empty(log_entries),
+        np.empty((log_entries, 2), dtype=np.int16),
+        np.empty(log_entries, dtype=np.int32),
     )
+
+
+class BandStatePool:
+    """Band states kept from one projection for the next, of the latest band geometry.
+
+    Fresh buffers of some MB cost the kernel page faults on first touch (several ms per
+    projection on a virtual machine); reusing the last call's buffers avoids them. Holds at
+    most the sets that one call used at once (one per worker thread). Thread-safe.
+    """
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._key = None
+        self._idle = []
+
+    def take(self, band_height, width, raster_filter, log_entries=0):
+        """A band state as :func:`band_buffers` allocates it, with at least `log_entries`
+        log entries (default capacity if fewer), reused if one is idle."""
+        key = (band_height, width, raster_filter)
+        with self._lock:
+            if key == self._key:
+                for index, buffers in enumerate(self._idle):
+                    if buffers[5].shape[0] >= log_entries:
+                        return self._idle.pop(index)
+        default = int(LOG_ENTRIES_PER_PIXEL * band_height * width)
+        return band_buffers(band_height, width, raster_filter, max(log_entries, default))
+
+    def give_back(self, buffers, band_height, width, raster_filter):
+        """Keep `buffers` (taken for this geometry) for a later call."""
+        key = (band_height, width, raster_filter)
+        with self._lock:
+            if key != self._key:
+                self._key, self._idle = key, []
+            self._idle.append(buffers)

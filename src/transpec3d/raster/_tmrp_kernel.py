@@ -5,18 +5,17 @@ with its own pixel state (so memory stays near the size of the output) and relea
 GIL, so the caller runs bands on several Python threads. It visits the raster cells in the
 reference program's order, so every pixel sees its candidates in that order. Storing every
 candidate would take hundreds of MB for a 0.37 Mpx raster, so within a band the reference
-filter is resolved on the fly:
+filter is resolved thus:
 
-1. The first pass accumulates all candidates of each pixel and tracks the reference
-   candidate (the first, in the reference program's order, with the smallest / largest
-   value) and the range of the candidates' raster indices.
-2. :func:`_finish_band` writes the final value of each pixel, except where some candidate
-   lies more than 1 raster step from the reference (foreground and background meet there;
-   typically a few percent of the pixels): it marks those and clears their counts.
-3. A second pass (``conflict_pass=True``) re-rasterises only the cells whose box reaches
-   a marked 8×8 tile (skipping runs of 8 cells whose corners' box reaches none) and
-   accumulates, in marked pixels, the candidates within ±1 of the reference; their values
-   are written after it.
+1. The pass over the cells accumulates all candidates of each pixel and tracks the
+   reference candidate (the first, in the reference program's order, with the smallest /
+   largest value) and the range of the candidates' raster indices. With a filter it also
+   logs the candidates of the pixels that get more than one cell's (a small fraction of
+   the pixels: the others are kept lazily, below), in a chain per pixel.
+2. :func:`_finish_band` writes the final value of each pixel. Where some candidate lies
+   more than 1 raster step from the reference (foreground and background meet there;
+   typically a few percent of the pixels) it averages, from the pixel's log chain, only
+   the candidates within ±1 of the reference.
 
 Candidates of one pixel are produced in the reference program's order: raster cells row by
 row, and within a cell the triangles (TL,TR,BL), (TR,BL,BR), (BL,BR,TL), (BR,TL,TR).
@@ -66,7 +65,6 @@ from transpec3d.raster._pixel_state import (
     REFERENCE_VALUE,
     SUM_WEIGHT,
     SUM_WEIGHTED_VALUE,
-    TILE_SHIFT,
 )
 
 # Triangles with |twice the area| below this times (W + H + largest |coordinate|)² are
@@ -77,15 +75,13 @@ _BOX_MARGIN = 1e-6
 # Sides of a cell flatter than this (px of y) do not narrow its pixel rows: where they
 # cross a row is ill-conditioned.
 _FLAT_SIDE = 1e-3
-# The conflict pass tests runs of 8 cells of a row against the marked tiles.
-_RUN_MASK = 7
 
 
 @njit(cache=True)
 def raster_bounds(raster_index):
-    """Smallest and largest raster x and y of `raster_index` (N, 2) int64, N > 0."""
-    low_x = high_x = raster_index[0, 0]
-    low_y = high_y = raster_index[0, 1]
+    """Smallest and largest raster x and y of `raster_index` (N, 2) int32, N > 0."""
+    low_x = high_x = np.int64(raster_index[0, 0])
+    low_y = high_y = np.int64(raster_index[0, 1])
     for i in range(1, raster_index.shape[0]):
         low_x = min(low_x, raster_index[i, 0])
         high_x = max(high_x, raster_index[i, 0])
@@ -111,17 +107,27 @@ def place_on_raster(raster_index, low_x, low_y, positions, grid, row_low, row_hi
     """
     duplicates = 0
     first_duplicate = -1
+    # The y range of the current raster row is kept in registers until the row changes:
+    # clouds usually list their points row by row.
+    current_row = raster_index[0, 1] - low_y
+    low, high = np.inf, -np.inf
     for i in range(raster_index.shape[0]):
         column = raster_index[i, 0] - low_x
         row = raster_index[i, 1] - low_y
+        if row != current_row:
+            row_low[current_row] = min(row_low[current_row], low)
+            row_high[current_row] = max(row_high[current_row], high)
+            current_row, low, high = row, np.inf, -np.inf
         if grid[row, column] >= 0:
             if duplicates == 0:
                 first_duplicate = i
             duplicates += 1
         else:
             grid[row, column] = i
-            row_low[row] = min(row_low[row], positions[i, 1])
-            row_high[row] = max(row_high[row], positions[i, 1])
+            low = min(low, positions[i, 1])
+            high = max(high, positions[i, 1])
+    row_low[current_row] = min(row_low[current_row], low)
+    row_high[current_row] = max(row_high[current_row], high)
     return duplicates, first_duplicate
 
 
@@ -177,14 +183,20 @@ def _candidate(d01, d12, d20, v0, v1, v2):
 
 @njit(cache=True, nogil=True)
 def project_band(grid, positions, v, cell_row_low, cell_row_high, jump_limits, raster_filter,
-                 band_top, band_bottom, acc_buffer, count_buffer, span_buffer,
-                 conflict_buffer, conflict_tiles, image, counts):
+                 band_top, band_bottom, acc_buffer, count_buffer, span_buffer, log_head_buffer,
+                 log_tail_buffer, log_value, log_weight, log_raster, log_next, image, counts):
     """Project the raster cloud into image rows ``[band_top, band_bottom)`` in place.
 
     Clears the state buffers (from :func:`._pixel_state.band_buffers`), rasterises,
     resolves conflicts and writes the band's rows of `image` (H, W) float64 and `counts`
-    (H, W) int32 (unless `counts` has no rows).
-    Parameters are those of :func:`_rasterise_band`.
+    (H, W) int32 (unless `counts` has no rows). Parameters are those of
+    :func:`_rasterise_band`.
+
+    Returns
+    -------
+    int
+        0 when done; else the log entries the band needs, more than the log holds: the
+        caller gives a larger log and calls again.
     """
     height, width = image.shape
     pixels = (band_bottom - band_top) * width
@@ -192,27 +204,22 @@ def project_band(grid, positions, v, cell_row_low, cell_row_high, jump_limits, r
     acc = acc_buffer[:pixels]
     count = count_buffer[:pixels]
     span = span_buffer[:pixels]
-    conflict = conflict_buffer[:pixels]
-    band_image = image[band_top:band_bottom].reshape(-1)
+    log_head = log_head_buffer[:pixels]
+    log_tail = log_tail_buffer[:pixels]
     count[:] = 0
-    conflict_tiles[:] = 0
-    # acc, span and conflict need no clearing: a pixel's first candidate initialises acc
-    # and span, _finish_band sets conflict.
-    _rasterise_band(grid, positions, v, cell_row_low, cell_row_high, height, width, band_top,
-                    band_bottom, jump_limits, raster_filter, False, conflict,
-                    conflict_tiles, acc, count, span)
-    if _finish_band(width, filtering, acc, count, span, conflict, conflict_tiles,
-                    band_image):
-        _rasterise_band(grid, positions, v, cell_row_low, cell_row_high, height, width,
-                        band_top, band_bottom, jump_limits, raster_filter, True, conflict,
-                        conflict_tiles, acc, count, span)
-        for pixel in range(pixels):
-            if conflict[pixel]:
-                band_image[pixel] = pixel_average(count[pixel], acc[pixel, FIRST_VALUE],
-                                                  acc[pixel, SUM_WEIGHT],
-                                                  acc[pixel, SUM_WEIGHTED_VALUE])
+    # The rest needs no clearing: a pixel's first candidate initialises acc, span and its
+    # log chain.
+    log_size = _rasterise_band(grid, positions, v, cell_row_low, cell_row_high, height,
+                               width, band_top, band_bottom, jump_limits, raster_filter, acc,
+                               count, span, log_head, log_tail, log_value, log_weight,
+                               log_raster, log_next)
+    if log_size > log_value.shape[0]:
+        return log_size
+    _finish_band(filtering, acc, count, span, log_head, log_value, log_weight, log_raster,
+                 log_next, image[band_top:band_bottom].reshape(-1))
     if counts.shape[0]:
         counts[band_top:band_bottom] = count.reshape(band_bottom - band_top, width)
+    return 0
 
 
 # fastmath without "contract" or "reassoc", so every expression rounds as written (the
@@ -224,7 +231,8 @@ def project_band(grid, positions, v, cell_row_low, cell_row_high, jump_limits, r
 @njit(cache=True, fastmath={"nnan", "nsz"}, error_model="numpy")
 def _rasterise_band(
     grid, positions, v, cell_row_low, cell_row_high, height, width, band_top, band_bottom,
-    jump_limits, raster_filter, conflict_pass, conflict, conflict_tiles, acc, count, span,
+    jump_limits, raster_filter, acc, count, span, log_head, log_tail, log_value, log_weight,
+    log_raster, log_next,
 ):
     """Rasterise the 2×2 cells of the raster `grid` (point indices, -1 empty) into a band.
 
@@ -244,15 +252,26 @@ def _rasterise_band(
     band_top, band_bottom : int
         The band's image rows ``[band_top, band_bottom)``; pixel ``p`` of the band state
         is image pixel ``(p % width, band_top + p // width)``.
-    jump_limits : ndarray (RH-1, RW-1) float64
-        Per cell: triangles whose vertex values differ by more are skipped (inf: off).
+    jump_limits : ndarray (RH-1, RW-1) or (0, 0) float64
+        Per cell: triangles whose vertex values differ by more are skipped (inf: no
+        limit); no rows: no limits at all.
     raster_filter : int
         ``FILTER_NONE``, ``FILTER_MIN`` or ``FILTER_MAX``.
-    conflict_pass : bool
-        False: first pass over all pixels. True: second pass over pixels marked in
-        `conflict` (flat, uint8) whose tiles are marked in `conflict_tiles` (2-D, uint8).
     acc, count, span : ndarray
         Pixel state of the band (see the module docstring), updated in place.
+    log_head, log_tail : ndarray (P,) int32
+        With a reference filter: a pixel's first and last log entry (set from its first
+        logged candidate on).
+    log_value, log_weight : ndarray (C,) float64
+    log_raster : ndarray (C, 2) int16
+    log_next : ndarray (C,) int32
+        With a reference filter, the log: every candidate of a pixel that is not kept
+        lazily, in order (value, weight, raster index, the pixel's next entry).
+
+    Returns
+    -------
+    int
+        Entries logged; those beyond the log's capacity C were only counted.
     """
     # Everything is in this one function on purpose: helpers taking arrays cost reference
     # counting per call (even inlined), which dominated the run time.
@@ -269,31 +288,22 @@ def _rasterise_band(
     # Per triangle to rasterise: pixel box (first x, last x, first y, last y; image rows),
     # checked only when the cell is not ordinary.
     triangle_box = np.empty((4, 4), dtype=np.int64)
+    # Candidates of one pixel waiting to be added to its state: at most a lazy pair and
+    # four triangles.
+    pending_value = np.empty(6)
+    pending_weight = np.empty(6)
+    pending_rx = np.empty(6, dtype=np.int64)
+    pending_ry = np.empty(6, dtype=np.int64)
+    log_size = 0
     minimum = raster_filter == FILTER_MIN
     filtering = raster_filter != FILTER_NONE
+    limit_jumps = jump_limits.shape[0] > 0
     cells_per_row = grid.shape[1] - 1
-    run_end = 0  # the conflict pass skips cells cx < run_end of the row
     for cy in range(grid.shape[0] - 1):
         # Its triangles cover rows floor(low) .. ceil(high); inf / -inf: an empty row.
         if cell_row_high[cy] <= band_top - 1 or cell_row_low[cy] >= band_bottom:
             continue
-        if conflict_pass:
-            # Skip the row of cells when no tile row it reaches holds a conflict.
-            first_tile_row = max(int(math.floor(cell_row_low[cy])) - band_top, 0) >> TILE_SHIFT
-            last_tile_row = (min(int(math.ceil(cell_row_high[cy])), band_bottom - 1)
-                             - band_top) >> TILE_SHIFT
-            if not conflict_tiles[first_tile_row:last_tile_row + 1].any():
-                continue
         for cx in range(grid.shape[1] - 1):
-            if conflict_pass:
-                if cx & _RUN_MASK == 0:
-                    # Skip the next run of cells at once when its corners' box misses
-                    # the marked tiles: far cheaper than testing each cell.
-                    run_end = cx if _run_touches_marked_tile(
-                        grid, positions, cy, cx, conflict_tiles, width, band_top, band_bottom,
-                    ) else cx + _RUN_MASK + 1
-                if cx < run_end:
-                    continue
             cell = cy * cells_per_row + cx
             index_tl, index_tr = grid[cy, cx], grid[cy, cx + 1]
             index_bl, index_br = grid[cy + 1, cx], grid[cy + 1, cx + 1]
@@ -332,15 +342,12 @@ def _rasterise_band(
             # Every triangle's pixels lie in the cell's box, widened to whole pixels.
             if cell_high_y < band_top - 1 or cell_low_y > band_bottom:
                 continue
-            if conflict_pass and not _box_touches_marked_tile(
-                    conflict_tiles, cell_low_x, cell_high_x, cell_low_y, cell_high_y, width,
-                    band_top, band_bottom):
-                continue
             triangles_on = 0  # bit t: rasterise triangle t
             ordinary = present == 4 and _is_ordinary_cell(
                 x0, y0, x1, y1, x2, y2, x3, y3, cell_low_x, cell_high_x, cell_low_y,
                 cell_high_y, width, height,
-                max(v0, v1, v2, v3) - min(v0, v1, v2, v3) <= jump_limits[cy, cx],
+                not limit_jumps
+                or max(v0, v1, v2, v3) - min(v0, v1, v2, v3) <= jump_limits[cy, cx],
             )
             if ordinary:
                 # All four triangles on the whole box of the cell: pixels outside a
@@ -365,7 +372,8 @@ def _rasterise_band(
                     tx0, ty0, tv0 = corner_x[k0], corner_y[k0], corner_v[k0]
                     tx1, ty1, tv1 = corner_x[k1], corner_y[k1], corner_v[k1]
                     tx2, ty2, tv2 = corner_x[k2], corner_y[k2], corner_v[k2]
-                    if max(tv0, tv1, tv2) - min(tv0, tv1, tv2) > jump_limits[cy, cx]:
+                    if limit_jumps and (max(tv0, tv1, tv2) - min(tv0, tv1, tv2)
+                                        > jump_limits[cy, cx]):
                         continue
                     low_x, high_x = min(tx0, tx1, tx2), max(tx0, tx1, tx2)
                     low_y, high_y = min(ty0, ty1, ty2), max(ty0, ty1, ty2)
@@ -402,8 +410,8 @@ def _rasterise_band(
                     continue
             first_y = max(first_y, band_top)
             last_y = min(last_y, band_bottom - 1)
-            # The first pass takes the pixels of ordinary cells the short way (below).
-            fast_cell = ordinary and not conflict_pass
+            # Pixels of ordinary cells take the short way (below).
+            fast_cell = ordinary
             if ordinary:
                 # A convex cell: its triangles lie in the quadrilateral, so only the
                 # pixels of a row inside it (with a margin) can be candidates. Where each
@@ -435,8 +443,6 @@ def _rasterise_band(
                     row_last_x = min(last_x, math.floor(high + _BOX_MARGIN))
                 for px_int in range(row_first_x, row_last_x + 1):
                     pixel = row + px_int
-                    if conflict_pass and conflict[pixel] == 0:
-                        continue
                     px = float(px_int)
                     n = count[pixel]
                     if fast_cell and n == 0:
@@ -456,6 +462,34 @@ def _rasterise_band(
                             acc[pixel, SUM_WEIGHTED_VALUE] = (weight_a * value_a
                                                               + weight_b * value_b)
                             continue
+                    # The other pixels: their candidates are collected (the pair kept
+                    # lazily first, as it came first), then added one by one.
+                    pending = 0
+                    if n < 0:
+                        lazy_cy, lazy_cx = divmod(~n, cells_per_row)
+                        index_tl = grid[lazy_cy, lazy_cx]
+                        index_tr = grid[lazy_cy, lazy_cx + 1]
+                        index_bl = grid[lazy_cy + 1, lazy_cx]
+                        index_br = grid[lazy_cy + 1, lazy_cx + 1]
+                        lx0, ly0 = positions[index_tl, 0], positions[index_tl, 1]
+                        lx1, ly1 = positions[index_tr, 0], positions[index_tr, 1]
+                        lx2, ly2 = positions[index_bl, 0], positions[index_bl, 1]
+                        lx3, ly3 = positions[index_br, 0], positions[index_br, 1]
+                        lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3 = _cell_edges(
+                            px, py, lx0, ly0, lx1, ly1, lx2, ly2, lx3, ly3)
+                        (_, value_a, weight_a, slot_a, value_b, weight_b,
+                         slot_b) = _ordinary_pair(
+                            lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3,
+                            _orientation(lx0, ly0, lx1, ly1, lx2, ly2), v[index_tl],
+                            v[index_tr], v[index_bl], v[index_br])
+                        pending_value[0], pending_weight[0] = value_a, weight_a
+                        pending_rx[0] = lazy_cx + (slot_a & 1)
+                        pending_ry[0] = lazy_cy + (slot_a >> 1)
+                        pending_value[1], pending_weight[1] = value_b, weight_b
+                        pending_rx[1] = lazy_cx + (slot_b & 1)
+                        pending_ry[1] = lazy_cy + (slot_b >> 1)
+                        pending = 2
+                        n = 0
                     f0, f1, f2, f3, g0, g1, g2, g3 = _cell_edges(px, py, x0, y0, x1, y1, x2,
                                                                  y2, x3, y3)
                     found = False
@@ -463,105 +497,53 @@ def _rasterise_band(
                         (found, value_a, weight_a, slot_a, value_b, weight_b,
                          slot_b) = _ordinary_pair(f0, f1, f2, f3, g0, g1, g2, g3,
                                                   orientation, v0, v1, v2, v3)
-                    if n < 0 or found:
-                        # Into acc and span: the pair kept lazily (first, as it came
-                        # first), then this cell's pair.
-                        if n > 0:
-                            first_value = acc[pixel, FIRST_VALUE]
-                            sum_weight = acc[pixel, SUM_WEIGHT]
-                            sum_weighted_value = acc[pixel, SUM_WEIGHTED_VALUE]
-                        else:
-                            first_value = sum_weight = sum_weighted_value = 0.0
-                        if n > 0 and filtering:
-                            reference = acc[pixel, REFERENCE_VALUE]
-                            ref_rx, ref_ry = int(span[pixel, REF_RX]), int(span[pixel, REF_RY])
-                            low_rx, high_rx = int(span[pixel, LOW_RX]), int(span[pixel, HIGH_RX])
-                            low_ry, high_ry = int(span[pixel, LOW_RY]), int(span[pixel, HIGH_RY])
-                        else:
-                            reference = 0.0
-                            ref_rx = ref_ry = low_rx = high_rx = low_ry = high_ry = 0
-                        if n < 0:
-                            lazy_cy, lazy_cx = divmod(~n, cells_per_row)
-                            index_tl = grid[lazy_cy, lazy_cx]
-                            index_tr = grid[lazy_cy, lazy_cx + 1]
-                            index_bl = grid[lazy_cy + 1, lazy_cx]
-                            index_br = grid[lazy_cy + 1, lazy_cx + 1]
-                            lx0, ly0 = positions[index_tl, 0], positions[index_tl, 1]
-                            lx1, ly1 = positions[index_tr, 0], positions[index_tr, 1]
-                            lx2, ly2 = positions[index_bl, 0], positions[index_bl, 1]
-                            lx3, ly3 = positions[index_br, 0], positions[index_br, 1]
-                            lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3 = _cell_edges(
-                                px, py, lx0, ly0, lx1, ly1, lx2, ly2, lx3, ly3)
-                            (_, lazy_value_a, lazy_weight_a, lazy_slot_a, lazy_value_b,
-                             lazy_weight_b, lazy_slot_b) = _ordinary_pair(
-                                lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3,
-                                _orientation(lx0, ly0, lx1, ly1, lx2, ly2), v[index_tl],
-                                v[index_tr], v[index_bl], v[index_br])
-                            (n, first_value, sum_weight, sum_weighted_value, reference,
-                             ref_rx, ref_ry, low_rx, high_rx, low_ry, high_ry) = _add_pair(
-                                0, first_value, sum_weight, sum_weighted_value, reference,
-                                ref_rx, ref_ry, low_rx, high_rx, low_ry, high_ry,
-                                lazy_value_a, lazy_weight_a, lazy_cx + (lazy_slot_a & 1),
-                                lazy_cy + (lazy_slot_a >> 1), lazy_value_b, lazy_weight_b,
-                                lazy_cx + (lazy_slot_b & 1), lazy_cy + (lazy_slot_b >> 1),
-                                minimum)
                         if found:
-                            (n, first_value, sum_weight, sum_weighted_value, reference,
-                             ref_rx, ref_ry, low_rx, high_rx, low_ry, high_ry) = _add_pair(
-                                n, first_value, sum_weight, sum_weighted_value, reference,
-                                ref_rx, ref_ry, low_rx, high_rx, low_ry, high_ry,
-                                value_a, weight_a, cx + (slot_a & 1), cy + (slot_a >> 1),
-                                value_b, weight_b, cx + (slot_b & 1), cy + (slot_b >> 1),
-                                minimum)
-                        count[pixel] = n
-                        acc[pixel, FIRST_VALUE] = first_value
-                        acc[pixel, SUM_WEIGHT] = sum_weight
-                        acc[pixel, SUM_WEIGHTED_VALUE] = sum_weighted_value
-                        if filtering:
-                            acc[pixel, REFERENCE_VALUE] = reference
-                            span[pixel, REF_RX] = ref_rx
-                            span[pixel, REF_RY] = ref_ry
-                            span[pixel, LOW_RX] = low_rx
-                            span[pixel, HIGH_RX] = high_rx
-                            span[pixel, LOW_RY] = low_ry
-                            span[pixel, HIGH_RY] = high_ry
-                        if found:
-                            continue
-                    inside = triangles_on & (
-                        _inside(f0, f1, g0) | (_inside(f1, f2, g1) << 1)
-                        | (_inside(f2, f3, g2) << 2) | (_inside(f3, f0, g3) << 3)
-                    )
-                    while inside:
-                        triangle = _lowest_bit(inside)
-                        inside &= inside - 1
-                        if not ordinary and (px_int < triangle_box[triangle, 0]
-                                             or px_int > triangle_box[triangle, 1]
-                                             or py_int < triangle_box[triangle, 2]
-                                             or py_int > triangle_box[triangle, 3]):
-                            continue
-                        if triangle == 0:
-                            d01, d12, d20, va, vb, vc = f0, f1, g0, v0, v1, v2
-                        elif triangle == 1:
-                            d01, d12, d20, va, vb, vc = f1, f2, g1, v1, v2, v3
-                        elif triangle == 2:
-                            d01, d12, d20, va, vb, vc = f2, f3, g2, v2, v3, v0
-                        else:
-                            d01, d12, d20, va, vb, vc = f3, f0, g3, v3, v0, v1
-                        found, value, weight, vertex = _candidate(d01, d12, d20, va, vb, vc)
-                        if not found:
-                            continue
-                        k = (triangle + vertex) & 3
-                        if present == 4:
-                            rx, ry = cx + (k & 1), cy + (k >> 1)
-                        else:
-                            rx, ry = corner_rx[k], corner_ry[k]
-                        if conflict_pass and (
-                            abs(rx - span[pixel, REF_RX]) > 1
-                            or abs(ry - span[pixel, REF_RY]) > 1
-                        ):
-                            continue
-                        n = count[pixel]
-                        count[pixel] = n + 1
+                            pending_value[pending], pending_weight[pending] = value_a, weight_a
+                            pending_rx[pending] = cx + (slot_a & 1)
+                            pending_ry[pending] = cy + (slot_a >> 1)
+                            pending_value[pending + 1] = value_b
+                            pending_weight[pending + 1] = weight_b
+                            pending_rx[pending + 1] = cx + (slot_b & 1)
+                            pending_ry[pending + 1] = cy + (slot_b >> 1)
+                            pending += 2
+                    if not found:
+                        inside = triangles_on & (
+                            _inside(f0, f1, g0) | (_inside(f1, f2, g1) << 1)
+                            | (_inside(f2, f3, g2) << 2) | (_inside(f3, f0, g3) << 3)
+                        )
+                        while inside:
+                            triangle = _lowest_bit(inside)
+                            inside &= inside - 1
+                            if not ordinary and (px_int < triangle_box[triangle, 0]
+                                                 or px_int > triangle_box[triangle, 1]
+                                                 or py_int < triangle_box[triangle, 2]
+                                                 or py_int > triangle_box[triangle, 3]):
+                                continue
+                            if triangle == 0:
+                                d01, d12, d20, va, vb, vc = f0, f1, g0, v0, v1, v2
+                            elif triangle == 1:
+                                d01, d12, d20, va, vb, vc = f1, f2, g1, v1, v2, v3
+                            elif triangle == 2:
+                                d01, d12, d20, va, vb, vc = f2, f3, g2, v2, v3, v0
+                            else:
+                                d01, d12, d20, va, vb, vc = f3, f0, g3, v3, v0, v1
+                            has_candidate, value, weight, vertex = _candidate(
+                                d01, d12, d20, va, vb, vc)
+                            if not has_candidate:
+                                continue
+                            k = (triangle + vertex) & 3
+                            pending_value[pending], pending_weight[pending] = value, weight
+                            if present == 4:
+                                pending_rx[pending] = cx + (k & 1)
+                                pending_ry[pending] = cy + (k >> 1)
+                            else:
+                                pending_rx[pending] = corner_rx[k]
+                                pending_ry[pending] = corner_ry[k]
+                            pending += 1
+                    for candidate in range(pending):
+                        value = pending_value[candidate]
+                        weight = pending_weight[candidate]
+                        rx, ry = pending_rx[candidate], pending_ry[candidate]
                         if n == 0:
                             # The first candidate sets the sums: acc is never cleared.
                             acc[pixel, FIRST_VALUE] = value
@@ -570,28 +552,42 @@ def _rasterise_band(
                         else:
                             acc[pixel, SUM_WEIGHT] += weight
                             acc[pixel, SUM_WEIGHTED_VALUE] += weight * value
-                        if conflict_pass or raster_filter == FILTER_NONE:
-                            continue
-                        if n == 0:
-                            acc[pixel, REFERENCE_VALUE] = value
-                            span[pixel, REF_RX] = rx
-                            span[pixel, REF_RY] = ry
-                            span[pixel, LOW_RX] = rx
-                            span[pixel, HIGH_RX] = rx
-                            span[pixel, LOW_RY] = ry
-                            span[pixel, HIGH_RY] = ry
-                            continue
-                        reference = acc[pixel, REFERENCE_VALUE]
-                        if (raster_filter == FILTER_MIN and value < reference) or (
-                            raster_filter == FILTER_MAX and value > reference
-                        ):
-                            acc[pixel, REFERENCE_VALUE] = value
-                            span[pixel, REF_RX] = rx
-                            span[pixel, REF_RY] = ry
-                        span[pixel, LOW_RX] = min(span[pixel, LOW_RX], rx)
-                        span[pixel, HIGH_RX] = max(span[pixel, HIGH_RX], rx)
-                        span[pixel, LOW_RY] = min(span[pixel, LOW_RY], ry)
-                        span[pixel, HIGH_RY] = max(span[pixel, HIGH_RY], ry)
+                        if filtering:
+                            if n == 0:
+                                acc[pixel, REFERENCE_VALUE] = value
+                                span[pixel, REF_RX] = rx
+                                span[pixel, REF_RY] = ry
+                                span[pixel, LOW_RX] = rx
+                                span[pixel, HIGH_RX] = rx
+                                span[pixel, LOW_RY] = ry
+                                span[pixel, HIGH_RY] = ry
+                            else:
+                                reference = acc[pixel, REFERENCE_VALUE]
+                                if value < reference if minimum else value > reference:
+                                    acc[pixel, REFERENCE_VALUE] = value
+                                    span[pixel, REF_RX] = rx
+                                    span[pixel, REF_RY] = ry
+                                span[pixel, LOW_RX] = min(span[pixel, LOW_RX], rx)
+                                span[pixel, HIGH_RX] = max(span[pixel, HIGH_RX], rx)
+                                span[pixel, LOW_RY] = min(span[pixel, LOW_RY], ry)
+                                span[pixel, HIGH_RY] = max(span[pixel, HIGH_RY], ry)
+                            # Logged in the pixel's chain, for _finish_band to filter
+                            # (entries beyond the log's capacity are only counted).
+                            if log_size < log_value.shape[0]:
+                                log_value[log_size] = value
+                                log_weight[log_size] = weight
+                                log_raster[log_size, 0] = rx
+                                log_raster[log_size, 1] = ry
+                                if n == 0:
+                                    log_head[pixel] = log_size
+                                else:
+                                    log_next[log_tail[pixel]] = log_size
+                                log_tail[pixel] = log_size
+                            log_size += 1
+                        n += 1
+                    if pending:
+                        count[pixel] = n
+    return log_size
 
 
 @njit(cache=True, inline="always")
@@ -675,35 +671,6 @@ def _ordinary_pair(f0, f1, f2, f3, g0, g1, g2, g3, orientation, v0, v1, v2, v3):
 
 
 @njit(cache=True, inline="always")
-def _add_pair(n, first_value, sum_weight, sum_weighted_value, reference, ref_rx, ref_ry,
-              low_rx, high_rx, low_ry, high_ry, value_a, weight_a, rx_a, ry_a, value_b,
-              weight_b, rx_b, ry_b, minimum):
-    """A pixel's state (:mod:`._pixel_state`, as scalars) after candidates a, then b.
-
-    `n` is the pixel's candidate count before them (0: the other state is ignored);
-    returns ``(n + 2, first_value, …, high_ry)`` in the order of the arguments.
-    """
-    if n == 0:
-        first_value = value_a
-        sum_weight = weight_a + weight_b
-        sum_weighted_value = weight_a * value_a + weight_b * value_b
-        reference, ref_rx, ref_ry = value_a, rx_a, ry_a
-        low_rx, high_rx = min(rx_a, rx_b), max(rx_a, rx_b)
-        low_ry, high_ry = min(ry_a, ry_b), max(ry_a, ry_b)
-    else:
-        sum_weight = sum_weight + weight_a + weight_b
-        sum_weighted_value = sum_weighted_value + weight_a * value_a + weight_b * value_b
-        if value_a < reference if minimum else value_a > reference:
-            reference, ref_rx, ref_ry = value_a, rx_a, ry_a
-        low_rx, high_rx = min(low_rx, rx_a, rx_b), max(high_rx, rx_a, rx_b)
-        low_ry, high_ry = min(low_ry, ry_a, ry_b), max(high_ry, ry_a, ry_b)
-    if value_b < reference if minimum else value_b > reference:
-        reference, ref_rx, ref_ry = value_b, rx_b, ry_b
-    return (n + 2, first_value, sum_weight, sum_weighted_value, reference, ref_rx, ref_ry,
-            low_rx, high_rx, low_ry, high_ry)
-
-
-@njit(cache=True, inline="always")
 def _lowest_bit(bits):
     """Index of the lowest set bit of a 4-bit mask (not 0)."""
     if bits & 1:
@@ -743,21 +710,6 @@ def _side_bounds(ax, ay, bx, by, orientation, py):
 
 
 @njit(cache=True)
-def _box_touches_marked_tile(conflict_tiles, low_x, high_x, low_y, high_y, width, band_top,
-                             band_bottom):
-    """Does the pixel box ``[floor(low), ceil(high)]`` reach a marked tile of the band?"""
-    first_x, last_x = _clamped_span(low_x, high_x, width)
-    first_y = max(math.floor(max(low_y, band_top)), band_top)
-    last_y = min(math.ceil(min(high_y, band_bottom - 1)), band_bottom - 1)
-    for tile_y in range((first_y - band_top) >> TILE_SHIFT,
-                        ((last_y - band_top) >> TILE_SHIFT) + 1):
-        for tile_x in range(first_x >> TILE_SHIFT, (last_x >> TILE_SHIFT) + 1):
-            if conflict_tiles[tile_y, tile_x]:
-                return True
-    return False
-
-
-@njit(cache=True)
 def _is_ordinary_cell(x0, y0, x1, y1, x2, y2, x3, y3, low_x, high_x, low_y, high_y, width,
                       height, values_within_jump_limit):
     """Can a four-corner cell (TL, TR, BL, BR) take all four triangles on its whole box?
@@ -784,58 +736,45 @@ def _is_ordinary_cell(x0, y0, x1, y1, x2, y2, x3, y3, low_x, high_x, low_y, high
 
 
 @njit(cache=True)
-def _finish_band(width, filtering, acc, count, span, conflict, conflict_tiles, image):
-    """Write the final value of every pixel of the band, or mark it for the conflict pass.
+def _finish_band(filtering, acc, count, span, log_head, log_value, log_weight, log_raster,
+                 log_next, image):
+    """Write the final value of every pixel of the band into `image` (flat, (P,)).
 
     With a reference filter, a pixel holding a candidate more than 1 raster step from its
-    reference is marked in `conflict` (and its tile in `conflict_tiles`) and its count is
-    cleared (the conflict pass's first candidate then resets its sums); its value is
-    written after that pass. Returns the number of marked pixels.
+    reference (foreground and background meet there) keeps only the candidates within
+    ±1 of it: they are taken from its log chain, in their order, and its count becomes
+    theirs. The other pixels keep all their candidates.
     """
-    marked = 0
     for pixel in range(count.shape[0]):
         n = count[pixel]
-        if filtering:
-            conflict[pixel] = 0
         if n < 0:
             # A pair kept lazily: only its sums are in acc.
             count[pixel] = 2
             image[pixel] = pixel_average(2, 0.0, acc[pixel, SUM_WEIGHT],
                                          acc[pixel, SUM_WEIGHTED_VALUE])
             continue
-        if filtering:
-            if n > 1 and (
-                span[pixel, HIGH_RX] - span[pixel, REF_RX] > 1
-                or span[pixel, REF_RX] - span[pixel, LOW_RX] > 1
-                or span[pixel, HIGH_RY] - span[pixel, REF_RY] > 1
-                or span[pixel, REF_RY] - span[pixel, LOW_RY] > 1
-            ):
-                marked += 1
-                conflict[pixel] = 1
-                conflict_tiles[(pixel // width) >> TILE_SHIFT,
-                               (pixel % width) >> TILE_SHIFT] = 1
-                count[pixel] = 0
+        if filtering and n > 1:
+            ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
+            if (span[pixel, HIGH_RX] - ref_rx > 1 or ref_rx - span[pixel, LOW_RX] > 1
+                    or span[pixel, HIGH_RY] - ref_ry > 1 or ref_ry - span[pixel, LOW_RY] > 1):
+                kept = 0
+                first_value = sum_weight = sum_weighted_value = 0.0
+                entry = log_head[pixel]
+                for _ in range(n):
+                    if (abs(log_raster[entry, 0] - ref_rx) <= 1
+                            and abs(log_raster[entry, 1] - ref_ry) <= 1):
+                        value, weight = log_value[entry], log_weight[entry]
+                        if kept == 0:
+                            first_value, sum_weight = value, weight
+                            sum_weighted_value = weight * value
+                        else:
+                            sum_weight += weight
+                            sum_weighted_value += weight * value
+                        kept += 1
+                    entry = log_next[entry]
+                count[pixel] = kept
+                image[pixel] = pixel_average(kept, first_value, sum_weight,
+                                             sum_weighted_value)
                 continue
         image[pixel] = pixel_average(n, acc[pixel, FIRST_VALUE], acc[pixel, SUM_WEIGHT],
                                      acc[pixel, SUM_WEIGHTED_VALUE])
-    return marked
-
-
-@njit(cache=True, fastmath={"nnan"})
-def _run_touches_marked_tile(grid, positions, cy, first_cx, conflict_tiles, width,
-                             band_top, band_bottom):
-    """Does the box of the corners of cells ``first_cx ..`` (a run) of row `cy` reach a
-    marked tile of the band?"""
-    low_x = low_y = np.inf
-    high_x = high_y = -np.inf
-    for row in range(cy, cy + 2):
-        for column in range(first_cx, min(first_cx + _RUN_MASK + 2, grid.shape[1])):
-            index = grid[row, column]
-            if index >= 0:
-                low_x = min(low_x, positions[index, 0])
-                high_x = max(high_x, positions[index, 0])
-                low_y = min(low_y, positions[index, 1])
-                high_y = max(high_y, positions[index, 1])
-    return (low_x <= high_x and high_y >= band_top - 1 and low_y <= band_bottom
-            and _box_touches_marked_tile(conflict_tiles, low_x, high_x, low_y, high_y,
-                                         width, band_top, band_bottom))

@@ -23,7 +23,7 @@ import numpy as np
 from transpec3d.errors import TranspecError
 from transpec3d.raster._aot import tmrp_kernels
 from transpec3d.raster._checks import check_points, check_shape
-from transpec3d.raster._pixel_state import FILTER_MAX, FILTER_MIN, FILTER_NONE, band_buffers
+from transpec3d.raster._pixel_state import FILTER_MAX, FILTER_MIN, FILTER_NONE, BandStatePool
 
 RASTER_FILTERS = ("min", "max", "none")
 
@@ -32,8 +32,10 @@ RASTER_FILTERS = ("min", "max", "none")
 _MAX_EMPTY_CELLS_PER_POINT = 64
 _MIN_GRID_LIMIT = 1 << 22
 # The image is rasterised in bands of rows, a few per thread (see _project_bands).
-_BANDS_PER_THREAD = 4
+_BANDS_PER_THREAD = 8
 _MIN_BAND_HEIGHT = 32
+# The band states of the last projection, reused by the next.
+_BAND_STATES = BandStatePool()
 # Raster indices are kept as int16 in the pixel state of a band (12 bytes per pixel).
 _MAX_RASTER_SIDE = np.iinfo(np.int16).max
 
@@ -154,21 +156,16 @@ def place_points_on_raster(raster_index, positions):
     if n_points == 0:
         raise TranspecError("raster interpolation needs at least 2 raster columns and 2 rows; "
                             "the cloud is empty")
-    index = np.ascontiguousarray(index, dtype=np.int64)
+    given = index
+    if index.dtype == np.int32:  # what sensors and our files use: no copy
+        index = np.ascontiguousarray(index)
+    else:
+        index = _shifted_to_int32(index)
     kernels = tmrp_kernels()
     low_x, high_x, low_y, high_y = kernels.raster_bounds(index)
     raster_width = high_x - low_x + 1
     raster_height = high_y - low_y + 1
-    if raster_width < 2 or raster_height < 2:
-        raise TranspecError(
-            "raster interpolation needs at least 2 raster columns and 2 rows, got "
-            f"{raster_width}x{raster_height}"
-        )
-    if max(raster_width, raster_height) > _MAX_RASTER_SIDE:
-        raise TranspecError(
-            f"raster indices span {raster_width}x{raster_height}; at most {_MAX_RASTER_SIDE} "
-            "per side is supported"
-        )
+    _check_raster_sides(raster_width, raster_height)
     if raster_width * raster_height > max(_MAX_EMPTY_CELLS_PER_POINT * n_points,
                                            _MIN_GRID_LIMIT):
         raise TranspecError(
@@ -181,12 +178,35 @@ def place_points_on_raster(raster_index, positions):
     duplicates, first = kernels.place_on_raster(index, low_x, low_y, positions, grid,
                                                 row_low, row_high)
     if duplicates:
-        rx, ry = index[first]
+        rx, ry = given[first]
         raise TranspecError(
             f"{duplicates} point(s) reuse a raster index already taken "
             f"(first: point {first} at raster index {rx}x{ry})"
         )
     return grid, np.minimum(row_low[:-1], row_low[1:]), np.maximum(row_high[:-1], row_high[1:])
+
+
+def _check_raster_sides(raster_width, raster_height):
+    """Refuse a raster narrower than 2 or wider than ``_MAX_RASTER_SIDE`` on a side."""
+    if raster_width < 2 or raster_height < 2:
+        raise TranspecError(
+            "raster interpolation needs at least 2 raster columns and 2 rows, got "
+            f"{raster_width}x{raster_height}"
+        )
+    if max(raster_width, raster_height) > _MAX_RASTER_SIDE:
+        raise TranspecError(
+            f"raster indices span {raster_width}x{raster_height}; at most {_MAX_RASTER_SIDE} "
+            "per side is supported"
+        )
+
+
+def _shifted_to_int32(index):
+    """Integer-valued raster indices (N, 2) of another type, minus their minimum, as int32."""
+    wide = np.ascontiguousarray(index, dtype=np.int64)
+    low = wide.min(axis=0)
+    width, height = (wide.max(axis=0) - low + 1).tolist()
+    _check_raster_sides(width, height)
+    return (wide - low).astype(np.int32)
 
 
 def typical_value_step(values, grid):
@@ -222,9 +242,9 @@ def _project_bands(grid, positions, values, cell_row_low, cell_row_high, jump_li
     """Run the band kernel over all bands of `image` and `counts`, on several threads.
 
     Worker ``t`` of ``T`` takes bands ``t, t + T, …`` and reuses one band's state for
-    them, so memory stays at a few bands and pages are not faulted in again per band. The
-    kernel releases the GIL, so plain Python threads run it in parallel; the calling
-    thread is worker 0.
+    them (and keeps it for the next call), so memory stays at a few bands and pages are
+    not faulted in again per band. The kernel releases the GIL, so plain Python threads
+    run it in parallel; the calling thread is worker 0.
     """
     height, width = image.shape
     threads = max(1, min(_thread_count(), height // _MIN_BAND_HEIGHT))
@@ -233,12 +253,15 @@ def _project_bands(grid, positions, values, cell_row_low, cell_row_high, jump_li
     kernels = tmrp_kernels()
 
     def run_worker(worker):
-        buffers = band_buffers(band_height, width, filter_code)
+        buffers = _BAND_STATES.take(band_height, width, filter_code)
         for band in range(worker, n_bands, threads):
             top = band * band_height
-            kernels.project_band(grid, positions, values, cell_row_low, cell_row_high,
-                                 jump_limits, filter_code, top, min(height, top + band_height),
-                                 *buffers, image, counts)
+            while needed := kernels.project_band(
+                    grid, positions, values, cell_row_low, cell_row_high, jump_limits,
+                    filter_code, top, min(height, top + band_height), *buffers, image, counts):
+                # Its candidate log ran full (folds piling many cells onto few pixels).
+                buffers = _BAND_STATES.take(band_height, width, filter_code, 2 * needed)
+        _BAND_STATES.give_back(buffers, band_height, width, filter_code)
 
     if threads == 1:
         run_worker(0)
@@ -308,7 +331,12 @@ def local_value_steps(values, grid):
 
 
 def _value_jump_limits(values, grid, max_value_jump, relative_value_jump):
-    """Largest vertex-value difference allowed per cell, (RH-1, RW-1); inf: no limit."""
+    """Largest vertex-value difference allowed per cell, (RH-1, RW-1); inf: no limit.
+
+    Without either option, an empty (0, 0) array: the kernel then checks nothing.
+    """
+    if max_value_jump is None and relative_value_jump is None:
+        return np.empty((0, 0))
     limits = np.full((grid.shape[0] - 1, grid.shape[1] - 1), np.inf)
     if max_value_jump is not None:
         if not max_value_jump > 0:
