@@ -16,8 +16,8 @@ from transpec3d.raster._pixel_state import FIRST_VALUE, SUM_WEIGHT, SUM_WEIGHTED
 def finish_average(acc, count, image):
     """Write the final value of every pixel into `image` (flat, ``(P,)``), NaN if none."""
     for pixel in range(count.shape[0]):
-        image[pixel] = pixel_average(count[pixel], acc[pixel, FIRST_VALUE],
-                                     acc[pixel, SUM_WEIGHT], acc[pixel, SUM_WEIGHTED_VALUE])
+        image[pixel] = pixel_average(count[pixel], acc[FIRST_VALUE, pixel],
+                                     acc[SUM_WEIGHT, pixel], acc[SUM_WEIGHTED_VALUE, pixel])
 
 
 @njit(cache=True, inline="always")

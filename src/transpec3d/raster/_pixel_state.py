@@ -7,20 +7,21 @@ state and call the ahead-of-time compiled kernels without starting numba's JIT.
 Candidates of pixel ``p = y * W + x`` are reduced the way the reference program
 ``ply2image`` does: no candidate → invalid; exactly one → its value unchanged (even with
 weight 0); several → the weight-averaged value, or invalid when their weights sum to 0.
-The accumulators live in one row ``acc[p]`` with the columns below, plus ``count[p]``
-(int32). Kernels add a candidate as::
+The accumulators live in ``acc``, one row per quantity below (so that a loop over the
+pixels reads each quantity contiguously), plus ``count[p]`` (int32). Kernels add a
+candidate as::
 
     if count[p] == 0:
-        acc[p, FIRST_VALUE] = value   # a lone candidate is returned bit-exactly
+        acc[FIRST_VALUE, p] = value   # a lone candidate is returned bit-exactly
     count[p] += 1
-    acc[p, SUM_WEIGHT] += weight
-    acc[p, SUM_WEIGHTED_VALUE] += weight * value
+    acc[SUM_WEIGHT, p] += weight
+    acc[SUM_WEIGHTED_VALUE, p] += weight * value
 
 (written out in each kernel: a helper taking arrays costs reference counting per call).
 TMRP instead sets the sums at a pixel's first candidate, so its ``acc`` needs no clearing.
-With a reference filter TMRP adds a fourth column, the reference value, and ``span``
-(int16, one row per pixel): the reference's raster index and the range of all candidates'
-raster indices.
+With a reference filter TMRP adds a fourth row, the reference value, and ``span``
+(int16, one row of columns per pixel): the reference's raster index and the range of all
+candidates' raster indices.
 """
 
 from __future__ import annotations
@@ -32,9 +33,9 @@ import numpy as np
 FIRST_VALUE = 0
 SUM_WEIGHT = 1
 SUM_WEIGHTED_VALUE = 2
-N_AVERAGE_COLUMNS = 3
-REFERENCE_VALUE = 3  # column of acc after the averaging columns, when filtering
-N_FILTER_ACC_COLUMNS = 4
+N_AVERAGE_ROWS = 3
+REFERENCE_VALUE = 3  # row of acc after the averaging rows, when filtering
+N_FILTER_ACC_ROWS = 4
 
 FILTER_NONE = 0
 FILTER_MIN = 1
@@ -69,7 +70,7 @@ def band_buffers(band_height, width, raster_filter, log_entries=None):
     Returns
     -------
     tuple of ndarray
-        ``acc`` (P, 3 or 4) float64, ``count`` (P,) int32, ``span`` (P or 0, 6) int16,
+        ``acc`` (3 or 4, P) float64, ``count`` (P,) int32, ``span`` (P or 0, 6) int16,
         ``log_head``, ``log_tail`` (P or 0,) int32, and the log: ``log_value``,
         ``log_weight`` (C,) float64, ``log_raster`` (C, 2) int16, ``log_next`` (C,) int32,
         with ``P = band_height * width`` and C entries (0 without a filter).
@@ -81,7 +82,7 @@ def band_buffers(band_height, width, raster_filter, log_entries=None):
         log_entries = int(LOG_ENTRIES_PER_PIXEL * pixels)
     log_entries = log_entries if filtering else 0
     return (
-        np.empty((pixels, N_FILTER_ACC_COLUMNS if filtering else N_AVERAGE_COLUMNS)),
+        np.empty((N_FILTER_ACC_ROWS if filtering else N_AVERAGE_ROWS, pixels)),
         np.empty(pixels, dtype=np.int32),
         np.empty((chained, N_SPAN_COLUMNS), dtype=np.int16),
         np.empty(chained, dtype=np.int32),

@@ -38,7 +38,7 @@ def splat_points(x, y, v, height, width, acc, count):
                 weight = (rx if dx else 1.0 - rx) * wy
                 pixel = py * width + px
                 if count[pixel] == 0:
-                    acc[pixel, FIRST_VALUE] = value
+                    acc[FIRST_VALUE, pixel] = value
                 count[pixel] += 1
-                acc[pixel, SUM_WEIGHT] += weight
-                acc[pixel, SUM_WEIGHTED_VALUE] += weight * value
+                acc[SUM_WEIGHT, pixel] += weight
+                acc[SUM_WEIGHTED_VALUE, pixel] += weight * value

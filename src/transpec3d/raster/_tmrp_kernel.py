@@ -201,7 +201,7 @@ def project_band(grid, positions, v, cell_row_low, cell_row_high, jump_limits, r
     height, width = image.shape
     pixels = (band_bottom - band_top) * width
     filtering = raster_filter != FILTER_NONE
-    acc = acc_buffer[:pixels]
+    acc = acc_buffer  # rows: one per quantity (pixels beyond the band unused)
     count = count_buffer[:pixels]
     span = span_buffer[:pixels]
     log_head = log_head_buffer[:pixels]
@@ -218,7 +218,9 @@ def project_band(grid, positions, v, cell_row_low, cell_row_high, jump_limits, r
     _finish_band(filtering, acc, count, span, log_head, log_value, log_weight, log_raster,
                  log_next, image[band_top:band_bottom].reshape(-1))
     if counts.shape[0]:
-        counts[band_top:band_bottom] = count.reshape(band_bottom - band_top, width)
+        band_counts = counts[band_top:band_bottom].reshape(-1)
+        for pixel in range(pixels):
+            band_counts[pixel] = count[pixel] if count[pixel] >= 0 else 2  # 2: a lazy pair
     return 0
 
 
@@ -458,8 +460,8 @@ def _rasterise_band(
                             # Only the sums: the division waits for _finish_band, off the
                             # chain of dependent operations of this loop.
                             count[pixel] = ~cell
-                            acc[pixel, SUM_WEIGHT] = weight_a + weight_b
-                            acc[pixel, SUM_WEIGHTED_VALUE] = (weight_a * value_a
+                            acc[SUM_WEIGHT, pixel] = weight_a + weight_b
+                            acc[SUM_WEIGHTED_VALUE, pixel] = (weight_a * value_a
                                                               + weight_b * value_b)
                             continue
                     # The other pixels: their candidates are collected (the pair kept
@@ -546,15 +548,15 @@ def _rasterise_band(
                         rx, ry = pending_rx[candidate], pending_ry[candidate]
                         if n == 0:
                             # The first candidate sets the sums: acc is never cleared.
-                            acc[pixel, FIRST_VALUE] = value
-                            acc[pixel, SUM_WEIGHT] = weight
-                            acc[pixel, SUM_WEIGHTED_VALUE] = weight * value
+                            acc[FIRST_VALUE, pixel] = value
+                            acc[SUM_WEIGHT, pixel] = weight
+                            acc[SUM_WEIGHTED_VALUE, pixel] = weight * value
                         else:
-                            acc[pixel, SUM_WEIGHT] += weight
-                            acc[pixel, SUM_WEIGHTED_VALUE] += weight * value
+                            acc[SUM_WEIGHT, pixel] += weight
+                            acc[SUM_WEIGHTED_VALUE, pixel] += weight * value
                         if filtering:
                             if n == 0:
-                                acc[pixel, REFERENCE_VALUE] = value
+                                acc[REFERENCE_VALUE, pixel] = value
                                 span[pixel, REF_RX] = rx
                                 span[pixel, REF_RY] = ry
                                 span[pixel, LOW_RX] = rx
@@ -562,9 +564,9 @@ def _rasterise_band(
                                 span[pixel, LOW_RY] = ry
                                 span[pixel, HIGH_RY] = ry
                             else:
-                                reference = acc[pixel, REFERENCE_VALUE]
+                                reference = acc[REFERENCE_VALUE, pixel]
                                 if value < reference if minimum else value > reference:
-                                    acc[pixel, REFERENCE_VALUE] = value
+                                    acc[REFERENCE_VALUE, pixel] = value
                                     span[pixel, REF_RX] = rx
                                     span[pixel, REF_RY] = ry
                                 span[pixel, LOW_RX] = min(span[pixel, LOW_RX], rx)
@@ -735,7 +737,8 @@ def _is_ordinary_cell(x0, y0, x1, y1, x2, y2, x3, y3, low_x, high_x, low_y, high
     return min(abs(area0), abs(area1), abs(area2), abs(area3)) > limit
 
 
-@njit(cache=True)
+# The numpy error model: the first loop divides unused sums too, harmlessly.
+@njit(cache=True, error_model="numpy")
 def _finish_band(filtering, acc, count, span, log_head, log_value, log_weight, log_raster,
                  log_next, image):
     """Write the final value of every pixel of the band into `image` (flat, (P,)).
@@ -743,15 +746,17 @@ def _finish_band(filtering, acc, count, span, log_head, log_value, log_weight, l
     With a reference filter, a pixel holding a candidate more than 1 raster step from its
     reference (foreground and background meet there) keeps only the candidates within
     ±1 of it: they are taken from its log chain, in their order, and its count becomes
-    theirs. The other pixels keep all their candidates.
+    theirs. The other pixels keep all their candidates (lazy pairs keep their negative
+    count: :func:`project_band` reports them as 2).
     """
+    # The pairs kept lazily (most pixels): only their sums are in acc, and their weights
+    # (each at least 1/3) never sum to 0. Divided for every pixel, in a loop the compiler
+    # vectorises; the loop below overwrites the other pixels.
+    for pixel in range(count.shape[0]):
+        image[pixel] = acc[SUM_WEIGHTED_VALUE, pixel] / acc[SUM_WEIGHT, pixel]
     for pixel in range(count.shape[0]):
         n = count[pixel]
         if n < 0:
-            # A pair kept lazily: only its sums are in acc.
-            count[pixel] = 2
-            image[pixel] = pixel_average(2, 0.0, acc[pixel, SUM_WEIGHT],
-                                         acc[pixel, SUM_WEIGHTED_VALUE])
             continue
         if filtering and n > 1:
             ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
@@ -776,5 +781,5 @@ def _finish_band(filtering, acc, count, span, log_head, log_value, log_weight, l
                 image[pixel] = pixel_average(kept, first_value, sum_weight,
                                              sum_weighted_value)
                 continue
-        image[pixel] = pixel_average(n, acc[pixel, FIRST_VALUE], acc[pixel, SUM_WEIGHT],
-                                     acc[pixel, SUM_WEIGHTED_VALUE])
+        image[pixel] = pixel_average(n, acc[FIRST_VALUE, pixel], acc[SUM_WEIGHT, pixel],
+                                     acc[SUM_WEIGHTED_VALUE, pixel])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from transpec3d.raster import _average_kernel, _splat_kernel
-from transpec3d.raster._pixel_state import N_AVERAGE_COLUMNS
+from transpec3d.raster._pixel_state import N_AVERAGE_ROWS
 from transpec3d.raster._checks import check_points, check_shape
 
 
@@ -34,7 +34,7 @@ def simple_projection(positions, values, shape) -> np.ndarray:
     """
     height, width = check_shape(shape)
     positions, values = check_points(positions, values)
-    acc = np.zeros((height * width, N_AVERAGE_COLUMNS))
+    acc = np.zeros((N_AVERAGE_ROWS, height * width))
     count = np.zeros(height * width, dtype=np.int32)
     _splat_kernel.splat_points(
         positions[:, 0].copy(), positions[:, 1].copy(), values, height, width, acc, count

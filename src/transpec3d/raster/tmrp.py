@@ -32,7 +32,7 @@ RASTER_FILTERS = ("min", "max", "none")
 _MAX_EMPTY_CELLS_PER_POINT = 64
 _MIN_GRID_LIMIT = 1 << 22
 # The image is rasterised in bands of rows, a few per thread (see _project_bands).
-_BANDS_PER_THREAD = 8
+_BANDS_PER_THREAD = 16
 _MIN_BAND_HEIGHT = 32
 # The band states of the last projection, reused by the next.
 _BAND_STATES = BandStatePool()
