@@ -11,7 +11,7 @@ from transpec3d.errors import TranspecError
 from transpec3d.io.bbf import read_bbf
 from transpec3d.io.ply import read_ply
 from transpec3d.raster._pixel_state import BandStatePool
-from transpec3d.raster.tmrp import tmrp
+from transpec3d.raster.tmrp import place_points_on_raster, tmrp
 
 # Every test here runs with the ahead-of-time and the JIT kernels (tests/raster/conftest.py).
 pytestmark = pytest.mark.usefixtures("tmrp_kernels")
@@ -296,6 +296,31 @@ def test_duplicate_raster_indices_are_reported_with_count_and_example():
     values = np.concatenate([values, [1.0, 2.0]])
     with pytest.raises(TranspecError, match=r"2 point\(s\) reuse .*point 4 at raster index 1x0"):
         tmrp(positions, values, raster, (8, 8))
+
+
+@pytest.mark.parametrize("threads", ["1", "2", "3"])
+def test_placement_on_threads_agrees_with_one_thread(threads, monkeypatch):
+    # Enough points for the placement to be split between threads by raster rows; the
+    # points come in shuffled order, with duplicates in the first and in the last rows.
+    rng = np.random.default_rng(5)
+    rx, ry = np.meshgrid(np.arange(400), np.arange(300))
+    raster = np.stack([rx.ravel(), ry.ravel()], axis=1).astype(np.int32)
+    order = rng.permutation(len(raster))
+    raster = np.concatenate([raster[order], [[7, 299], [3, 0], [7, 299]]]).astype(np.int32)
+    positions = raster * 0.5 + rng.uniform(0.0, 0.1, size=raster.shape)
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "1")
+    with pytest.raises(TranspecError) as alone:
+        place_points_on_raster(raster, positions)
+    grid, low, high = place_points_on_raster(raster[:-3], positions[:-3])
+    monkeypatch.setenv("NUMBA_NUM_THREADS", threads)
+    with pytest.raises(TranspecError) as split:
+        place_points_on_raster(raster, positions)
+    assert str(split.value) == str(alone.value)
+    assert "3 point(s) reuse" in str(alone.value) and f"point {len(order)} " in str(alone.value)
+    for got, expected in zip(place_points_on_raster(raster[:-3], positions[:-3]),
+                             (grid, low, high)):
+        np.testing.assert_array_equal(got, expected)
+    np.testing.assert_array_equal(np.sort(grid.ravel()), np.arange(len(order)))
 
 
 @pytest.mark.parametrize("raster", [[[0, 0], [1, 0], [2, 0]], [[0, 0], [0, 1], [0, 2]]])

@@ -22,7 +22,8 @@ COMPILED_MODULE = "_tmrp_aot"
 EXPORTS = {
     "raster_bounds": "UniTuple(i8, 4)(i4[:, ::1])",
     "place_on_raster": (
-        "UniTuple(i8, 2)(i4[:, ::1], i8, i8, f8[:, ::1], i4[:, ::1], f8[::1], f8[::1])"
+        "UniTuple(i8, 2)(i4[:, ::1], i8, i8, i8, i8, f8[:, ::1], i4[:, ::1], f8[::1],"
+        " f8[::1])"
     ),
     "project_band": (
         "i8(i4[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], i8, i8, i8,"

@@ -77,7 +77,7 @@ _BOX_MARGIN = 1e-6
 _FLAT_SIDE = 1e-3
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def raster_bounds(raster_index):
     """Smallest and largest raster x and y of `raster_index` (N, 2) int32, N > 0."""
     low_x = high_x = np.int64(raster_index[0, 0])
@@ -90,13 +90,15 @@ def raster_bounds(raster_index):
     return low_x, high_x, low_y, high_y
 
 
-@njit(cache=True, fastmath={"nnan"})
-def place_on_raster(raster_index, low_x, low_y, positions, grid, row_low, row_high):
-    """Write each point's index into `grid` (pre-filled with -1) at its raster index.
+@njit(cache=True, fastmath={"nnan"}, nogil=True)
+def place_on_raster(raster_index, low_x, low_y, first_row, end_row, positions, grid, row_low,
+                    row_high):
+    """Write the index of each point of grid rows ``[first_row, end_row)`` into `grid`.
 
-    The grid is indexed relative to ``(low_x, low_y)``. Also narrows `row_low` and
-    `row_high` (per grid row, pre-filled with inf / -inf) to the image y range of the
-    points of each raster row.
+    `grid` is pre-filled with -1 and indexed relative to ``(low_x, low_y)``. Also narrows
+    `row_low` and `row_high` (per grid row, pre-filled with inf / -inf) to the image y
+    range of the points of each raster row. Only those rows are read or written, so
+    threads can place disjoint row ranges at once.
 
     Returns
     -------
@@ -109,14 +111,17 @@ def place_on_raster(raster_index, low_x, low_y, positions, grid, row_low, row_hi
     first_duplicate = -1
     # The y range of the current raster row is kept in registers until the row changes:
     # clouds usually list their points row by row.
-    current_row = raster_index[0, 1] - low_y
+    current_row = first_row
     low, high = np.inf, -np.inf
     for i in range(raster_index.shape[0]):
-        column = raster_index[i, 0] - low_x
         row = raster_index[i, 1] - low_y
+        if row < first_row or row >= end_row:
+            continue
+        column = raster_index[i, 0] - low_x
         if row != current_row:
-            row_low[current_row] = min(row_low[current_row], low)
-            row_high[current_row] = max(row_high[current_row], high)
+            if low <= high:
+                row_low[current_row] = min(row_low[current_row], low)
+                row_high[current_row] = max(row_high[current_row], high)
             current_row, low, high = row, np.inf, -np.inf
         if grid[row, column] >= 0:
             if duplicates == 0:
@@ -126,8 +131,9 @@ def place_on_raster(raster_index, low_x, low_y, positions, grid, row_low, row_hi
             grid[row, column] = i
             low = min(low, positions[i, 1])
             high = max(high, positions[i, 1])
-    row_low[current_row] = min(row_low[current_row], low)
-    row_high[current_row] = max(row_high[current_row], high)
+    if low <= high:
+        row_low[current_row] = min(row_low[current_row], low)
+        row_high[current_row] = max(row_high[current_row], high)
     return duplicates, first_duplicate
 
 

@@ -16,6 +16,7 @@ exactly on a triangle edge.
 
 from __future__ import annotations
 
+import functools
 import os
 
 import numpy as np
@@ -34,6 +35,8 @@ _MIN_GRID_LIMIT = 1 << 22
 # The image is rasterised in bands of rows, a few per thread (see _project_bands).
 _BANDS_PER_THREAD = 16
 _MIN_BAND_HEIGHT = 32
+# Raster placement is split between threads from this many points per thread on.
+_MIN_POINTS_PER_THREAD = 50_000
 # The band states of the last projection, reused by the next.
 _BAND_STATES = BandStatePool()
 # Raster indices are kept as int16 in the pixel state of a band (12 bytes per pixel).
@@ -162,7 +165,12 @@ def place_points_on_raster(raster_index, positions):
     else:
         index = _shifted_to_int32(index)
     kernels = tmrp_kernels()
-    low_x, high_x, low_y, high_y = kernels.raster_bounds(index)
+    threads = max(1, min(_thread_count(), n_points // _MIN_POINTS_PER_THREAD))
+    chunk = -(-n_points // threads)
+    bounds = _in_threads(threads, lambda worker: kernels.raster_bounds(
+        index[worker * chunk:(worker + 1) * chunk]))
+    low_x, high_x, low_y, high_y = (min(b[0] for b in bounds), max(b[1] for b in bounds),
+                                    min(b[2] for b in bounds), max(b[3] for b in bounds))
     raster_width = high_x - low_x + 1
     raster_height = high_y - low_y + 1
     _check_raster_sides(raster_width, raster_height)
@@ -175,9 +183,13 @@ def place_points_on_raster(raster_index, positions):
     grid = np.full((raster_height, raster_width), -1, dtype=np.int32)
     row_low = np.full(raster_height, np.inf)
     row_high = np.full(raster_height, -np.inf)
-    duplicates, first = kernels.place_on_raster(index, low_x, low_y, positions, grid,
-                                                row_low, row_high)
+    rows_per_thread = -(-raster_height // threads)
+    placed = _in_threads(threads, lambda worker: kernels.place_on_raster(
+        index, low_x, low_y, worker * rows_per_thread, (worker + 1) * rows_per_thread,
+        positions, grid, row_low, row_high))
+    duplicates = sum(part[0] for part in placed)
     if duplicates:
+        first = min(part[1] for part in placed if part[0])
         rx, ry = given[first]
         raise TranspecError(
             f"{duplicates} point(s) reuse a raster index already taken "
@@ -263,16 +275,29 @@ def _project_bands(grid, positions, values, cell_row_low, cell_row_high, jump_li
                 buffers = _BAND_STATES.take(band_height, width, filter_code, 2 * needed)
         _BAND_STATES.give_back(buffers, band_height, width, filter_code)
 
+    _in_threads(threads, run_worker)
+
+
+def _in_threads(threads, work):
+    """``[work(0), …, work(threads - 1)]``, run at once; the calling thread runs ``work(0)``.
+
+    The kernels release the GIL, so plain Python threads (kept between calls) run them in
+    parallel.
+    """
     if threads == 1:
-        run_worker(0)
-        return
+        return [work(0)]
+    pool = _worker_pool(threads - 1, os.getpid())
+    others = [pool.submit(work, worker) for worker in range(1, threads)]
+    return [work(0)] + [finished.result() for finished in others]
+
+
+@functools.cache
+def _worker_pool(workers, process_id):
+    """A thread pool of this process (a forked child, whose copy has no threads, gets its
+    own)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    with ThreadPoolExecutor(threads - 1) as pool:
-        others = [pool.submit(run_worker, worker) for worker in range(1, threads)]
-        run_worker(0)
-        for finished in others:
-            finished.result()
+    return ThreadPoolExecutor(workers, thread_name_prefix="transpec3d-tmrp")
 
 
 def _thread_count():
