@@ -451,8 +451,10 @@ def _rasterise_band(
                     row_last_x = min(last_x, math.floor(high + _BOX_MARGIN))
                 for px_int in range(row_first_x, row_last_x + 1):
                     pixel = row + px_int
+                    # Unsigned: indexing then needs no test for negative indices.
+                    upixel = np.uint64(pixel)
                     px = float(px_int)
-                    n = count[pixel]
+                    n = count[upixel]
                     if fast_cell and n == 0:
                         # The usual pixel: the pair is kept lazily. Nothing computed here
                         # is used below, so that the compiler need not keep it in
@@ -465,10 +467,10 @@ def _rasterise_band(
                         if found:
                             # Only the sums: the division waits for _finish_band, off the
                             # chain of dependent operations of this loop.
-                            count[pixel] = ~cell
-                            acc[SUM_WEIGHT, pixel] = weight_a + weight_b
-                            acc[SUM_WEIGHTED_VALUE, pixel] = (weight_a * value_a
-                                                              + weight_b * value_b)
+                            count[upixel] = ~cell
+                            acc[SUM_WEIGHT, upixel] = weight_a + weight_b
+                            acc[SUM_WEIGHTED_VALUE, upixel] = (weight_a * value_a
+                                                               + weight_b * value_b)
                             continue
                     # The other pixels: their candidates are collected (the pair kept
                     # lazily first, as it came first), then added one by one.
