@@ -100,7 +100,9 @@ def tmrp(
     Notes
     -----
     The image is rasterised in bands of rows on ``NUMBA_NUM_THREADS`` Python threads (by
-    default one per core; the kernel releases the GIL). ``make`` compiles the kernel ahead
+    default one per core; the kernel releases the GIL). The threads and the bands' state
+    (about 5 MB per thread for a 1680-pixel-wide image) are kept for the next call, which
+    then faults in no fresh memory. ``make`` compiles the kernel ahead
     of time (:mod:`._aot`); without that, its first call ever compiles it with numba's JIT
     (about 20 s) and caches the machine code beside the module.
     """
