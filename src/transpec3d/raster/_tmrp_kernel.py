@@ -10,8 +10,8 @@ filter is resolved thus:
 1. The pass over the cells accumulates all candidates of each pixel and tracks the
    reference candidate (the first, in the reference program's order, with the smallest /
    largest value) and the range of the candidates' raster indices. With a filter it also
-   logs the candidates of the pixels that get more than one cell's (a small fraction of
-   the pixels: the others are kept lazily, below), in a chain per pixel.
+   logs, in a chain per pixel, every candidate of the pixels not kept lazily (below): a
+   small fraction of the pixels.
 2. :func:`_finish_band` writes the final value of each pixel. Where some candidate lies
    more than 1 raster step from the reference (foreground and background meet there;
    typically a few percent of the pixels) it averages, from the pixel's log chain, only
@@ -24,7 +24,7 @@ the cell's triangles in that order, the eight distinct edge expressions of the f
 triangles evaluated once per pixel. An ordinary cell (four corners, inside the image,
 convex, no sliver triangle, no value jump over the limit) tests all four triangles on the
 pixels of each row that lie in its quadrilateral (with a margin); for the others each
-triangle keeps the reference's own box and skip rules. In the first pass, a pixel of an
+triangle keeps the reference's own box and skip rules. A pixel of an
 ordinary cell off both diagonals lies in exactly one triangle of each diagonal's pair,
 which the diagonals' edge signs tell: its two candidates are computed directly (the other
 pixels take the general way, triangle by triangle). The edge expressions are exactly the
@@ -35,8 +35,8 @@ cancels to NaN on some edges.
 The pixel state of a band (``acc``, ``count``, ``span``; never cleared but ``count``, a
 pixel's first candidate sets the rest) is laid out as :mod:`._pixel_state` describes, with
 one shortcut: a pixel whose first candidates are the pair of an ordinary cell (about nine
-in ten pixels, and most get no other) keeps them lazily. The first pass writes only the
-pair's two sums into ``acc`` and sets ``count`` to ``~cell`` (negative; ``cell = cy *
+in ten pixels, and most get no other) keeps them lazily. The pass over the cells writes
+only the pair's two sums into ``acc`` and sets ``count`` to ``~cell`` (negative; ``cell = cy *
 (RW - 1) + cx``). Should another candidate come, the pair is computed again from the cell
 and written into ``acc`` and ``span`` first, exactly as it would have been;
 :func:`_finish_band` divides the sums of the pixels still lazy (two candidates of one cell

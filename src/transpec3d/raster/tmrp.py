@@ -290,7 +290,11 @@ def _in_threads(threads, work):
         return [work(0)]
     pool = _worker_pool(threads - 1, os.getpid())
     others = [pool.submit(work, worker) for worker in range(1, threads)]
-    return [work(0)] + [finished.result() for finished in others]
+    try:
+        first = work(0)
+    finally:  # even on an error here, the others finish before their arrays are dropped
+        results = [finished.result() for finished in others]
+    return [first] + results
 
 
 @functools.cache
