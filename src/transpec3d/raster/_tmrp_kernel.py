@@ -171,20 +171,26 @@ def _candidate(d01, d12, d20, v0, v1, v2):
     a0 = abs(d12)
     a1 = abs(d20)
     a2 = abs(d01)
-    total = a0 + a1 + a2
-    if total == 0.0:
+    if a0 + a1 + a2 == 0.0:
         return False, 0.0, 0.0, 0
-    # The heaviest vertex from the areas, before the division, so that the raster index
-    # (and what depends on it) need not wait for the division.
-    vertex, largest = 0, a0
-    if a1 >= largest:
-        vertex, largest = 1, a1
-    if a2 >= largest:
-        vertex, largest = 2, a2
-    inverse_total = 1.0 / total
-    value = v0 * (a0 * inverse_total) + v1 * (a1 * inverse_total) + v2 * (a2 * inverse_total)
-    weight = largest * inverse_total
+    value, weight, vertex = _barycentric(a0, a1, a2, v0, v1, v2)
     return True, value, weight, vertex
+
+
+@njit(cache=True, inline="always")
+def _barycentric(a0, a1, a2, v0, v1, v2):
+    """A triangle's interpolated value from twice the areas opposite its vertices.
+
+    `a0`, `a1`, `a2` (not all 0) weight the vertex values `v0`, `v1`, `v2`. Returns
+    ``(value, weight, vertex)``: `vertex` (0, 1 or 2) is the heaviest vertex (ties go to
+    the later), whose raster index the candidate takes, and `weight` its weight.
+    """
+    inverse_total = 1.0 / (a0 + a1 + a2)
+    value = v0 * (a0 * inverse_total) + v1 * (a1 * inverse_total) + v2 * (a2 * inverse_total)
+    a01 = max(a0, a1)
+    weight = max(a01, a2) * inverse_total
+    vertex = 2 * (a2 >= a01) + (a2 < a01) * (a1 >= a0)
+    return value, weight, vertex
 
 
 @njit(cache=True, nogil=True)
@@ -636,7 +642,7 @@ def _ordinary_pair(f0, f1, f2, f3, g0, g1, g2, g3, orientation, v0, v1, v2, v3):
     slivers keeps rounding from reversing all three signs of a triangle, so a pixel off
     both diagonals can only be in triangle 0 or 1 as f1 says, and in 3 or 2 as f3 says:
     the exact tests of the other triangles fail. Both candidates are computed as
-    :func:`_candidate` does, from the areas opposite each vertex in its vertex order.
+    :func:`_candidate` does (:func:`_barycentric`), in each triangle's vertex order.
 
     Parameters are the pixel's edge signs (:func:`_cell_edges`), the cell's orientation
     and its corner values in slot order. Returns ``(found, value_a, weight_a, slot_a,
@@ -653,28 +659,14 @@ def _ordinary_pair(f0, f1, f2, f3, g0, g1, g2, g3, orientation, v0, v1, v2, v3):
     in_b = ((f0 * orientation >= 0.0) & (g3 * orientation >= 0.0) if up_b else
             (f2 * orientation <= 0.0) & (g2 * orientation <= 0.0))
     found = (side_a != 0.0) & (side_b != 0.0) & in_a & in_b
-    a0 = abs(f1) if up_a else abs(f2)
-    a1 = abs(g0) if up_a else abs(g1)
-    a2 = abs(f0) if up_a else abs(f1)
-    va0 = v0 if up_a else v1
-    va1 = v1 if up_a else v2
-    va2 = v2 if up_a else v3
-    inverse_a = 1.0 / (a0 + a1 + a2)
-    value_a = va0 * (a0 * inverse_a) + va1 * (a1 * inverse_a) + va2 * (a2 * inverse_a)
-    a01 = max(a0, a1)
-    weight_a = max(a01, a2) * inverse_a
-    vertex_a = 2 * (a2 >= a01) + (a2 < a01) * (a1 >= a0)
-    b0 = abs(f0) if up_b else abs(f3)
-    b1 = abs(g3) if up_b else abs(g2)
-    b2 = abs(f3) if up_b else abs(f2)
-    vb0 = v3 if up_b else v2
-    vb1 = v0 if up_b else v3
-    vb2 = v1 if up_b else v0
-    inverse_b = 1.0 / (b0 + b1 + b2)
-    value_b = vb0 * (b0 * inverse_b) + vb1 * (b1 * inverse_b) + vb2 * (b2 * inverse_b)
-    b01 = max(b0, b1)
-    weight_b = max(b01, b2) * inverse_b
-    vertex_b = 2 * (b2 >= b01) + (b2 < b01) * (b1 >= b0)
+    value_a, weight_a, vertex_a = _barycentric(
+        abs(f1) if up_a else abs(f2), abs(g0) if up_a else abs(g1),
+        abs(f0) if up_a else abs(f1), v0 if up_a else v1, v1 if up_a else v2,
+        v2 if up_a else v3)
+    value_b, weight_b, vertex_b = _barycentric(
+        abs(f0) if up_b else abs(f3), abs(g3) if up_b else abs(g2),
+        abs(f3) if up_b else abs(f2), v3 if up_b else v2, v0 if up_b else v3,
+        v1 if up_b else v0)
     # Triangle t's vertex k is slot (t + k) mod 4.
     return (found, value_a, weight_a, (1 - up_a + vertex_a) & 3, value_b, weight_b,
             (2 + up_b + vertex_b) & 3)
