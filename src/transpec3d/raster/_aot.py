@@ -25,10 +25,10 @@ EXPORTS = {
         "UniTuple(i8, 2)(i4[:, ::1], i8, i8, i8, i8, f8[:, ::1], i4[:, ::1], f8[::1],"
         " f8[::1])"
     ),
-    "project_band": (
-        "i8(i4[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], i8, i8, i8,"
-        " f8[:, ::1], i4[::1], i2[:, ::1], i4[::1], i4[::1], f8[::1], f8[::1], i2[:, ::1],"
-        " i4[::1], f8[:, ::1], i4[:, ::1])"
+    "project_bands": (
+        "UniTuple(i8, 2)(i4[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], i8,"
+        " i8, i8, i8, f8[:, ::1], i4[::1], i2[:, ::1], i4[::1], i4[::1], f8[::1], f8[::1],"
+        " i2[:, ::1], i4[::1], f8[:, ::1], i4[:, ::1])"
     ),
 }
 _KERNEL_SOURCES = ("_tmrp_kernel.py", "_average_kernel.py", "_pixel_state.py")
@@ -46,7 +46,7 @@ def source_digest():
 
 @functools.cache
 def tmrp_kernels():
-    """The module whose ``raster_bounds``, ``place_on_raster``, ``project_band`` to use.
+    """The module whose ``raster_bounds``, ``place_on_raster``, ``project_bands`` to use.
 
     Returns
     -------

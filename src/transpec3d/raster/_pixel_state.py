@@ -56,7 +56,8 @@ LOG_ENTRIES_PER_PIXEL = 0.5
 
 
 def band_buffers(band_height, width, raster_filter, log_entries=None):
-    """Allocate the TMRP pixel state of one band (contents undefined; cleared per band).
+    """Allocate the TMRP pixel state of one band (``count`` 0, which each band leaves it,
+    the rest undefined).
 
     Parameters
     ----------
@@ -83,7 +84,7 @@ def band_buffers(band_height, width, raster_filter, log_entries=None):
     log_entries = log_entries if filtering else 0
     return (
         np.empty((N_FILTER_ACC_ROWS if filtering else N_AVERAGE_ROWS, pixels)),
-        np.empty(pixels, dtype=np.int32),
+        np.zeros(pixels, dtype=np.int32),
         np.empty((chained, N_SPAN_COLUMNS), dtype=np.int16),
         np.empty(chained, dtype=np.int32),
         np.empty(chained, dtype=np.int32),

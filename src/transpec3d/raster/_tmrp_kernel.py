@@ -1,8 +1,8 @@
 """Numba kernels of TMRP: raster placement and triangle rasterisation (DESIGN.md §4.7).
 
-The image is processed in horizontal bands of rows; :func:`project_band` does one band
-with its own pixel state (so memory stays near the size of the output) and releases the
-GIL, so the caller runs bands on several Python threads. It visits the raster cells in the
+The image is processed in horizontal bands of rows; :func:`project_bands` does every
+n-th band with one pixel state (so memory stays near the size of the output) and releases
+the GIL, so the caller runs it on several Python threads. It visits the raster cells in the
 reference program's order, so every pixel sees its candidates in that order. Storing every
 candidate would take hundreds of MB for a 0.37 Mpx raster, so within a band the reference
 filter is resolved thus:
@@ -194,46 +194,44 @@ def _barycentric(a0, a1, a2, v0, v1, v2):
 
 
 @njit(cache=True, nogil=True)
-def project_band(grid, positions, v, cell_row_low, cell_row_high, jump_limits, raster_filter,
-                 band_top, band_bottom, acc_buffer, count_buffer, span_buffer, log_head_buffer,
-                 log_tail_buffer, log_value, log_weight, log_raster, log_next, image, counts):
-    """Project the raster cloud into image rows ``[band_top, band_bottom)`` in place.
+def project_bands(grid, positions, v, cell_row_low, cell_row_high, jump_limits, raster_filter,
+                  first_top, band_height, band_step, acc, count, span_buffer, log_head_buffer,
+                  log_tail_buffer, log_value, log_weight, log_raster, log_next, image, counts):
+    """Project the raster cloud into the bands of rows starting at image rows `first_top`,
+    ``first_top + band_step``, … (each `band_height` rows), in place.
 
-    Clears the state buffers (from :func:`._pixel_state.band_buffers`), rasterises,
-    resolves conflicts and writes the band's rows of `image` (H, W) float64 and `counts`
-    (H, W) int32 (unless `counts` has no rows). Parameters are those of
-    :func:`_rasterise_band`.
+    Each band is rasterised with the state buffers (from :func:`._pixel_state.band_buffers`,
+    `count` all 0, as each band leaves it), its conflicts resolved and its rows of `image`
+    (H, W) float64 and `counts` (H, W) int32 (unless `counts` has no rows) written.
+    Parameters are those of :func:`_rasterise_band`.
 
     Returns
     -------
-    int
-        0 when done; else the log entries the band needs, more than the log holds: the
-        caller gives a larger log and calls again.
+    resume_top, needed : int
+        ``(-1, 0)`` when done. Else a band needed `needed` log entries, more than the log
+        holds: the caller calls again from row `resume_top` with a larger log and fresh
+        buffers.
     """
     height, width = image.shape
-    pixels = (band_bottom - band_top) * width
     filtering = raster_filter != FILTER_NONE
-    acc = acc_buffer  # rows: one per quantity (pixels beyond the band unused)
-    count = count_buffer[:pixels]
-    span = span_buffer[:pixels]
-    log_head = log_head_buffer[:pixels]
-    log_tail = log_tail_buffer[:pixels]
-    count[:] = 0
-    # The rest needs no clearing: a pixel's first candidate initialises acc, span and its
-    # log chain.
-    log_size = _rasterise_band(grid, positions, v, cell_row_low, cell_row_high, height,
-                               width, band_top, band_bottom, jump_limits, raster_filter, acc,
-                               count, span, log_head, log_tail, log_value, log_weight,
-                               log_raster, log_next)
-    if log_size > log_value.shape[0]:
-        return log_size
-    _finish_band(filtering, acc, count, span, log_head, log_value, log_weight, log_raster,
-                 log_next, image[band_top:band_bottom].reshape(-1))
-    if counts.shape[0]:
-        band_counts = counts[band_top:band_bottom].reshape(-1)
-        for pixel in range(pixels):
-            band_counts[pixel] = count[pixel] if count[pixel] >= 0 else 2  # 2: a lazy pair
-    return 0
+    for band_top in range(first_top, height, band_step):
+        band_bottom = min(height, band_top + band_height)
+        pixels = (band_bottom - band_top) * width
+        # acc, span and the log chains need no clearing: a pixel's first candidate
+        # initialises them.
+        log_size = _rasterise_band(grid, positions, v, cell_row_low, cell_row_high, height,
+                                   width, band_top, band_bottom, jump_limits, raster_filter,
+                                   acc, count[:pixels], span_buffer[:pixels],
+                                   log_head_buffer[:pixels], log_tail_buffer[:pixels],
+                                   log_value, log_weight, log_raster, log_next)
+        if log_size > log_value.shape[0]:
+            return band_top, log_size
+        _finish_band(filtering, acc, count[:pixels], span_buffer[:pixels],
+                     log_head_buffer[:pixels], log_value, log_weight, log_raster, log_next,
+                     image[band_top:band_bottom].reshape(-1),
+                     counts[band_top:band_bottom].reshape(-1) if counts.shape[0]
+                     else counts.reshape(-1))
+    return -1, 0
 
 
 # fastmath without "contract" or "reassoc", so every expression rounds as written (the
@@ -740,23 +738,27 @@ def _is_ordinary_cell(x0, y0, x1, y1, x2, y2, x3, y3, low_x, high_x, low_y, high
 # The numpy error model: the first loop divides unused sums too, harmlessly.
 @njit(cache=True, error_model="numpy")
 def _finish_band(filtering, acc, count, span, log_head, log_value, log_weight, log_raster,
-                 log_next, image):
-    """Write the final value of every pixel of the band into `image` (flat, (P,)).
+                 log_next, image, counts):
+    """Write the final value of every pixel of the band into `image` (flat, (P,)), its
+    candidate count into `counts` (flat, (P,), or empty: not wanted), and clear `count`.
 
     With a reference filter, a pixel holding a candidate more than 1 raster step from its
     reference (foreground and background meet there) keeps only the candidates within
     ±1 of it: they are taken from its log chain, in their order, and its count becomes
-    theirs. The other pixels keep all their candidates (lazy pairs keep their negative
-    count: :func:`project_band` reports them as 2).
+    theirs. The other pixels keep all their candidates.
     """
     # The pairs kept lazily (most pixels): only their sums are in acc, and their weights
     # (each at least 1/3) never sum to 0. Divided for every pixel, in a loop the compiler
     # vectorises; the loop below overwrites the other pixels.
     for pixel in range(count.shape[0]):
         image[pixel] = acc[SUM_WEIGHTED_VALUE, pixel] / acc[SUM_WEIGHT, pixel]
+    wants_counts = counts.shape[0] > 0
     for pixel in range(count.shape[0]):
         n = count[pixel]
+        count[pixel] = 0
         if n < 0:
+            if wants_counts:
+                counts[pixel] = 2
             continue
         if filtering and n > 1:
             ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
@@ -777,9 +779,12 @@ def _finish_band(filtering, acc, count, span, log_head, log_value, log_weight, l
                             sum_weighted_value += weight * value
                         kept += 1
                     entry = log_next[entry]
-                count[pixel] = kept
+                if wants_counts:
+                    counts[pixel] = kept
                 image[pixel] = pixel_average(kept, first_value, sum_weight,
                                              sum_weighted_value)
                 continue
+        if wants_counts:
+            counts[pixel] = n
         image[pixel] = pixel_average(n, acc[FIRST_VALUE, pixel], acc[SUM_WEIGHT, pixel],
                                      acc[SUM_WEIGHTED_VALUE, pixel])

@@ -263,18 +263,20 @@ def _project_bands(grid, positions, values, cell_row_low, cell_row_high, jump_li
     height, width = image.shape
     threads = max(1, min(_thread_count(), height // _MIN_BAND_HEIGHT))
     band_height = max(_MIN_BAND_HEIGHT, -(-height // (_BANDS_PER_THREAD * threads)))
-    n_bands = -(-height // band_height)
     kernels = tmrp_kernels()
 
     def run_worker(worker):
         buffers = _BAND_STATES.take(band_height, width, filter_code)
-        for band in range(worker, n_bands, threads):
-            top = band * band_height
-            while needed := kernels.project_band(
-                    grid, positions, values, cell_row_low, cell_row_high, jump_limits,
-                    filter_code, top, min(height, top + band_height), *buffers, image, counts):
-                # Its candidate log ran full (folds piling many cells onto few pixels).
-                buffers = _BAND_STATES.take(band_height, width, filter_code, 2 * needed)
+        top = worker * band_height
+        while True:
+            top, needed = kernels.project_bands(
+                grid, positions, values, cell_row_low, cell_row_high, jump_limits,
+                filter_code, top, band_height, threads * band_height, *buffers, image, counts)
+            if not needed:
+                break
+            # A band's candidate log ran full (folds piling many cells onto few pixels):
+            # it is redone with a larger one.
+            buffers = _BAND_STATES.take(band_height, width, filter_code, 2 * needed)
         _BAND_STATES.give_back(buffers, band_height, width, filter_code)
 
     _in_threads(threads, run_worker)
