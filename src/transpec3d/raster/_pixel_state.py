@@ -52,7 +52,7 @@ N_SPAN_COLUMNS = 6
 
 # Log entries per band pixel that band_buffers provides (the kernel reports when a band
 # needs more).
-LOG_ENTRIES_PER_PIXEL = 0.5
+LOG_ENTRIES_PER_PIXEL = 1.0
 
 
 def band_buffers(band_height, width, raster_filter, log_entries=None):
