@@ -53,6 +53,8 @@ N_SPAN_COLUMNS = 6
 # Log entries per band pixel that band_buffers provides (the kernel reports when a band
 # needs more).
 LOG_ENTRIES_PER_PIXEL = 1.0
+# Where band_buffers' tuple holds log_value, whose length is the log's capacity.
+_LOG_VALUE = 5
 
 
 def band_buffers(band_height, width, raster_filter, log_entries=None):
@@ -115,7 +117,7 @@ class BandStatePool:
         with self._lock:
             if key == self._key:
                 for index, buffers in enumerate(self._idle):
-                    if buffers[5].shape[0] >= log_entries:
+                    if buffers[_LOG_VALUE].shape[0] >= log_entries:
                         return self._idle.pop(index)
         default = int(LOG_ENTRIES_PER_PIXEL * band_height * width)
         return band_buffers(band_height, width, raster_filter, max(log_entries, default))

@@ -422,8 +422,6 @@ def _rasterise_band(
                     continue
             first_y = max(first_y, band_top)
             last_y = min(last_y, band_bottom - 1)
-            # Pixels of ordinary cells take the short way (below).
-            fast_cell = ordinary
             if ordinary:
                 # A convex cell: its triangles lie in the quadrilateral, so only the
                 # pixels of a row inside it (with a margin) can be candidates. Where each
@@ -459,7 +457,7 @@ def _rasterise_band(
                     upixel = np.uint64(pixel)
                     px = float(px_int)
                     n = count[upixel]
-                    if fast_cell and n == 0:
+                    if ordinary and n == 0:
                         # The usual pixel: the pair is kept lazily. Nothing computed here
                         # is used below, so that the compiler need not keep it in
                         # registers (or spill it) for the rare other pixels.
@@ -481,21 +479,21 @@ def _rasterise_band(
                     pending = 0
                     if n < 0:
                         lazy_cy, lazy_cx = divmod(~n, cells_per_row)
-                        index_tl = grid[lazy_cy, lazy_cx]
-                        index_tr = grid[lazy_cy, lazy_cx + 1]
-                        index_bl = grid[lazy_cy + 1, lazy_cx]
-                        index_br = grid[lazy_cy + 1, lazy_cx + 1]
-                        lx0, ly0 = positions[index_tl, 0], positions[index_tl, 1]
-                        lx1, ly1 = positions[index_tr, 0], positions[index_tr, 1]
-                        lx2, ly2 = positions[index_bl, 0], positions[index_bl, 1]
-                        lx3, ly3 = positions[index_br, 0], positions[index_br, 1]
+                        lazy_tl = grid[lazy_cy, lazy_cx]
+                        lazy_tr = grid[lazy_cy, lazy_cx + 1]
+                        lazy_bl = grid[lazy_cy + 1, lazy_cx]
+                        lazy_br = grid[lazy_cy + 1, lazy_cx + 1]
+                        lx0, ly0 = positions[lazy_tl, 0], positions[lazy_tl, 1]
+                        lx1, ly1 = positions[lazy_tr, 0], positions[lazy_tr, 1]
+                        lx2, ly2 = positions[lazy_bl, 0], positions[lazy_bl, 1]
+                        lx3, ly3 = positions[lazy_br, 0], positions[lazy_br, 1]
                         lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3 = _cell_edges(
                             px, py, lx0, ly0, lx1, ly1, lx2, ly2, lx3, ly3)
                         (_, value_a, weight_a, slot_a, value_b, weight_b,
                          slot_b) = _ordinary_pair(
                             lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3,
-                            _orientation(lx0, ly0, lx1, ly1, lx2, ly2), v[index_tl],
-                            v[index_tr], v[index_bl], v[index_br])
+                            _orientation(lx0, ly0, lx1, ly1, lx2, ly2), v[lazy_tl],
+                            v[lazy_tr], v[lazy_bl], v[lazy_br])
                         pending_value[0], pending_weight[0] = value_a, weight_a
                         pending_rx[0] = lazy_cx + (slot_a & 1)
                         pending_ry[0] = lazy_cy + (slot_a >> 1)
@@ -507,7 +505,7 @@ def _rasterise_band(
                     f0, f1, f2, f3, g0, g1, g2, g3 = _cell_edges(px, py, x0, y0, x1, y1, x2,
                                                                  y2, x3, y3)
                     found = False
-                    if fast_cell:
+                    if ordinary:
                         (found, value_a, weight_a, slot_a, value_b, weight_b,
                          slot_b) = _ordinary_pair(f0, f1, f2, f3, g0, g1, g2, g3,
                                                   orientation, v0, v1, v2, v3)
