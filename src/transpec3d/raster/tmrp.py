@@ -19,6 +19,7 @@ from __future__ import annotations
 import functools
 import os
 import queue
+import sys
 import threading
 
 import numpy as np
@@ -456,7 +457,12 @@ def _serve(inbox, outbox):
 
 
 def _thread_count():
-    """Threads for the kernel: ``NUMBA_NUM_THREADS`` (default: the usable cores, as numba)."""
+    """Threads for the kernel: ``NUMBA_NUM_THREADS`` (default: the usable cores, as numba),
+    or fewer where ``numba.set_num_threads`` lowered numba's own on the calling thread (a
+    Dask task's kernels run on its one thread: :mod:`transpec3d.pipeline._dask`)."""
+    numba = sys.modules.get("numba")
+    if numba is not None and numba.get_num_threads() < numba.config.NUMBA_NUM_THREADS:
+        return numba.get_num_threads()
     # Read here rather than from numba.config: importing numba costs 0.3 s.
     setting = os.environ.get("NUMBA_NUM_THREADS", "").strip()
     if setting:
