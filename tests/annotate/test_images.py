@@ -19,6 +19,7 @@ from transpec3d.pipeline.annotate import annotate_capture
 from transpec3d.stereo.rectify import rectify_calibration
 
 import synthetic_capture as sc
+from png_rows import png_scanlines
 
 ALL = ("rectified", "undistorted", "raw")
 
@@ -96,6 +97,17 @@ def test_opencv_rectifies_the_raw_images_into_ours(annotated):
             opencv = cv2.remap(raw, *maps, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
             assert np.abs(opencv.astype(int) - ours).max() <= 1, (view, lighting)
             assert ours.std() > 5  # real image content, not an empty frame
+
+
+def test_camera_images_are_stored_uncompressed_and_masks_compressed(annotated):
+    root, _, _, _ = annotated
+    folder = root / "ds" / "scenes" / "scene_001"
+    for name in ("im0_01.png", "im1_00.png", "undistorted/im0_01.png"):
+        stored, rows = png_scanlines(folder / name)
+        assert stored >= rows.size and set(rows[:, 0].tolist()) == {0}, name
+        np.testing.assert_array_equal(rows[:, 1:], read_image(folder / name))
+    stored, rows = png_scanlines(folder / "mask0.png")
+    assert stored < rows.size / 10
 
 
 def test_rerun_keeps_the_scenes_and_loader_reads_each_kind(annotated):

@@ -1,10 +1,10 @@
-import zlib
-
 import numpy as np
 import pytest
 
 from transpec3d.errors import InputError
 from transpec3d.io.image import read_grey, read_image, to_grey8, write_image
+
+from png_rows import png_scanlines
 
 
 @pytest.mark.parametrize(
@@ -28,26 +28,29 @@ def test_png_round_trip_keeps_depth_and_channels(tmp_path, image):
     assert [p.name for p in tmp_path.iterdir()] == ["i.png"]
 
 
-def _row_filters(path) -> set[int]:
-    """The PNG filter type byte of every scanline of a non-interlaced 8-bit grey PNG."""
-    data = path.read_bytes()
-    width = int.from_bytes(data[16:20], "big")
-    position, idat = 8, b""
-    while position < len(data):
-        length = int.from_bytes(data[position:position + 4], "big")
-        kind = data[position + 4:position + 8]
-        idat += data[position + 8:position + 8 + length] if kind == b"IDAT" else b""
-        position += 12 + length
-    rows = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(-1, width + 1)
-    return set(rows[:, 0].tolist())
-
-
 def test_8_bit_png_rows_use_the_chosen_filter(tmp_path):
     # the rows of a noisy image, where libpng's own choice would mix filters
     image = np.random.default_rng(2).integers(0, 256, (30, 40), np.uint8)
     write_image(tmp_path / "i.png", image)
-    assert _row_filters(tmp_path / "i.png") == {3}  # PNG's 'Average'
+    _, rows = png_scanlines(tmp_path / "i.png")
+    assert set(rows[:, 0].tolist()) == {3}  # PNG's 'Average'
     np.testing.assert_array_equal(read_image(tmp_path / "i.png"), image)
+
+
+def test_uncompressed_png_stores_the_rows_as_they_are(tmp_path):
+    # a smooth ramp that compression would shrink to a few bytes
+    image = np.tile(np.arange(200, dtype=np.uint8), (30, 1))
+    write_image(tmp_path / "ramp.png", image)
+    write_image(tmp_path / "stored.png", image, compress=False)
+    compressed, _ = png_scanlines(tmp_path / "ramp.png")
+    stored, rows = png_scanlines(tmp_path / "stored.png")
+    assert compressed < image.size / 10 and stored >= rows.size
+    assert set(rows[:, 0].tolist()) == {0}  # no row filter
+    np.testing.assert_array_equal(rows[:, 1:], image)
+    np.testing.assert_array_equal(read_image(tmp_path / "stored.png"), image)
+    colour = np.random.default_rng(3).integers(0, 65536, (5, 6, 3), np.uint16)
+    write_image(tmp_path / "colour.png", colour, compress=False)
+    np.testing.assert_array_equal(read_image(tmp_path / "colour.png"), colour)
 
 
 def test_colour_decoding_expands_grey(tmp_path):

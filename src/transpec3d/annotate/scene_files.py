@@ -83,7 +83,7 @@ def write_scene_outputs(outputs: SceneOutputs, folder: str | os.PathLike) -> dic
         write_stereo_storage(folder / OPENCV_CALIBRATION, outputs.stereo)
     if outputs.depth_cam3 is not None:
         write_pfm(folder / "depth_cam3GT.pfm", outputs.depth_cam3)
-        write_image(folder / "im_cam3.png", outputs.image_cam3)
+        write_image(folder / "im_cam3.png", outputs.image_cam3, compress=False)
     if outputs.clouds is not None:
         write_scene_clouds(outputs.clouds, folder)
     if outputs.uncertainty is not None:
@@ -96,7 +96,8 @@ def write_scene_outputs(outputs: SceneOutputs, folder: str | os.PathLike) -> dic
 
 
 def _write_pairs(folder: Path, lightings, pairs, kind: str, sources=()) -> None:
-    """The left/right images of every lighting of one kind (none when `pairs` is empty).
+    """The left/right images of every lighting of one kind (none when `pairs` is empty),
+    uncompressed (camera images: ``write_image(compress=False)``).
 
     An image whose source file (`sources`, per lighting a left and right path) is an 8-bit
     grey PNG is that file's copy: the same pixels, without encoding them again."""
@@ -109,7 +110,7 @@ def _write_pairs(folder: Path, lightings, pairs, kind: str, sources=()) -> None:
             if source is not None and is_grey8_png(source):
                 shutil.copyfile(source, folder / image_name(view, lighting, kind))
             else:
-                write_image(folder / image_name(view, lighting, kind), image)
+                write_image(folder / image_name(view, lighting, kind), image, compress=False)
 
 
 def _write_resolution(outputs, folder: Path, lightings) -> None:

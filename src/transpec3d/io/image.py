@@ -30,6 +30,11 @@ PNG_STRATEGY = {np.dtype(np.uint8): cv2.IMWRITE_PNG_STRATEGY_RLE,
                 np.dtype(np.uint16): cv2.IMWRITE_PNG_STRATEGY_DEFAULT}
 PNG_FILTER = {np.dtype(np.uint8): cv2.IMWRITE_PNG_FILTER_AVG,
               np.dtype(np.uint16): cv2.IMWRITE_PNG_ALL_FILTERS}
+#: zlib level, strategy and row filter of :func:`write_image`'s ``compress=False``: stored
+#: deflate blocks, rows as they are. Camera images are noise that deflate shrinks by only a
+#: third (1.42 -> 2.19 MB for a rectified 1680 x 1304 image), at ten times the CPU (34 -> 4 ms),
+#: and they decode six times faster; benchmarks/bench_png.py weighs the two.
+UNCOMPRESSED_PNG = (0, cv2.IMWRITE_PNG_STRATEGY_DEFAULT, cv2.IMWRITE_PNG_FILTER_NONE)
 
 
 def read_image(path: str | os.PathLike, *, unchanged: bool = True,
@@ -207,7 +212,7 @@ def read_grey(path: str | os.PathLike, *,
     return to_grey8(image)
 
 
-def write_image(path: str | os.PathLike, image) -> None:
+def write_image(path: str | os.PathLike, image, *, compress: bool = True) -> None:
     """Write an 8- or 16-bit image, atomically, in the format of the path's suffix (PNG).
 
     Parameters
@@ -216,6 +221,19 @@ def write_image(path: str | os.PathLike, image) -> None:
         Destination, e.g. ``left.png``.
     image : array_like
         (H, W), (H, W, 3) BGR or (H, W, 4) BGRA; uint8 or uint16.
+    compress : bool, optional
+        False writes a PNG without compression (:data:`UNCOMPRESSED_PNG`): for camera
+        images, which compression hardly shrinks; masks and labels, which it shrinks
+        hundreds of times, keep the default. Lossless either way.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> noise = np.random.default_rng(0).integers(0, 256, (100, 100), np.uint8)
+    >>> write_image(folder / "fast.png", noise, compress=False)
+    >>> bool(np.array_equal(read_image(folder / "fast.png"), noise))
+    True
     """
     image = np.asarray(image)
     if image.dtype not in (np.uint8, np.uint16):
@@ -224,13 +242,17 @@ def write_image(path: str | os.PathLike, image) -> None:
         raise ValueError(f"an image has shape (H, W) or (H, W, 1|3|4), got {image.shape}")
     suffix = Path(path).suffix or ".png"
     try:
-        ok, encoded = cv2.imencode(suffix, image, png_parameters(image.dtype)
+        ok, encoded = cv2.imencode(suffix, image, _png_setting(image.dtype, compress)
                                    if suffix.lower() == ".png" else [])
     except cv2.error:
         ok = False
     if not ok:
         raise ValueError(f"OpenCV cannot encode a {image.dtype} {image.shape} image as {suffix}")
     write_bytes_atomic(path, encoded.tobytes())
+
+
+def _png_setting(dtype, compress: bool) -> list[int]:
+    return png_parameters(dtype) if compress else png_parameters(dtype, *UNCOMPRESSED_PNG)
 
 
 def png_parameters(dtype, level: int = PNG_COMPRESSION, strategy: int | None = None,

@@ -44,9 +44,10 @@ _ADAM7 = (
     (0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4), (1, 0, 2, 2), (0, 1, 1, 2)
 )
 _FILTER_UP = 2
-#: zlib level and strategy of the encoder, chosen by benchmarks/bench_png.py: level 8 is
-#: 30 % smaller but costs 40 % more CPU, for some 20 KB per map; RLE is ten times larger.
-ZLIB_LEVEL = 6
+#: zlib level and strategy of the encoder, chosen by benchmarks/bench_png.py (the least CPU
+#: plus bytes at 100 MB/s): level 6 is 0.05 MB (30 %) smaller but costs twice the CPU, 50 ms
+#: more per map; RLE is as small on sparse ground truth, five times larger on dense maps.
+ZLIB_LEVEL = 1
 ZLIB_STRATEGY = zlib.Z_DEFAULT_STRATEGY
 _MAX_UINT16 = 65535
 
@@ -181,7 +182,10 @@ def read_kitti_png(path: str | os.PathLike, *, max_pixels: int = MAX_IMAGE_PIXEL
 
 
 def _as_map(values) -> np.ndarray:
-    values = np.asarray(values, dtype=np.float64)
+    """An (H, W) map of floats: float maps as they are (not copied), others as float64."""
+    values = np.asarray(values)
+    if values.dtype.kind != "f":
+        values = values.astype(np.float64)
     if values.ndim != 2 or 0 in values.shape:
         raise ValueError(f"a 16-bit PNG map has shape (H, W) with H, W > 0, got {values.shape}")
     return values
@@ -189,12 +193,15 @@ def _as_map(values) -> np.ndarray:
 
 def _fixed_point(values: np.ndarray, valid: np.ndarray, scale: float) -> np.ndarray:
     """round-half-up(clamp(scale * value, 0, 65535)) of the valid pixels, 0 elsewhere:
-    float64 (H, W) of whole numbers, computed in place (maps of megapixels)."""
-    grey = np.where(valid, values, 0.0)
-    grey *= scale
-    np.clip(grey, 0, _MAX_UINT16, out=grey)
-    grey += 0.5
-    return np.floor(grey, out=grey)
+    uint16 (H, W), computed in float64 on the valid pixels alone (ground truth covers a few
+    per cent of a data-set map)."""
+    fixed = values[valid].astype(np.float64)
+    fixed *= scale
+    np.clip(fixed, 0, _MAX_UINT16, out=fixed)
+    fixed += 0.5
+    grey = np.zeros(values.shape, np.uint16)
+    grey[valid] = np.floor(fixed, out=fixed)
+    return grey
 
 
 def _check_scale(scale) -> float:
