@@ -449,9 +449,13 @@ def test_project_size_bomb(cloud, tmp_path):
 def test_simulate_raw_size_bomb(tmp_path):
     config = tmp_path / "sim.yaml"
     config.write_text("sensor2:\n  raw_size: [10000000, 1240]\n")
+    # The baseline is refused at the same check for a size that is merely wrong: the bomb
+    # must cost no more than reading the file does.
+    wrong = tmp_path / "wrong.yaml"
+    wrong.write_text("sensor2:\n  raw_size: [-5, 1240]\n")
     assert_fails_fast(["simulate", str(tmp_path / "out"), "--rig", str(config)],
-                      ["simulate", str(tmp_path / "valid"), "--scenes", "0", "--lightings",
-                       "1", "--scale", "0.1"], "sensor2.raw_size")
+                      ["simulate", str(tmp_path / "wrong"), "--rig", str(wrong)],
+                      "sensor2.raw_size")
     assert not (tmp_path / "out").exists()
 
 

@@ -49,10 +49,10 @@ def capture(tmp_path_factory):
     return sc.make_capture(root / "capture", rig, 2, 1), sc.save_test_rig(root / "rig.yaml", rig)
 
 
-@pytest.mark.parametrize("umask, file_mode, folder_mode", [(0o022, 0o644, 0o755),
-                                                          (0o077, 0o600, 0o700)])
-def test_annotate_evaluate_split_report_write_what_the_umask_allows(
-        capture, tmp_path, umask, file_mode, folder_mode):
+def test_annotate_evaluate_split_report_write_what_the_umask_allows(capture, tmp_path):
+    # 027 gives modes (640, 750) that neither the usual default umask (022) nor a
+    # hard-coded private mode (600, 700) would give.
+    umask, file_mode, folder_mode = 0o027, 0o640, 0o750
     capture_dir, rig_path = capture
     dataset = tmp_path / "ds"
     annotated = _run(["annotate", capture_dir, "--rig", rig_path, "-o", dataset,
