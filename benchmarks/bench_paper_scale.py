@@ -17,18 +17,26 @@ annotated, none kept).
 Prints, as medians over the runs (``annotate_capture`` alone, the capture check included):
 the wall time beside the target and the estimate (with the load average: the machine is
 shared, and wall time follows how much of the cores the others leave), the CPU seconds of the
-worker processes (the measure that the others' load disturbs least) and that figure over 2
-cores, the seconds per stage in the workers summed over the scenes, and the largest peak
-resident memory (``VmHWM``) of a worker. CPU time and memory are sampled from ``/proc``
-while the workers run (every 0.2 s; a worker's last 0.2 s can be missed).
+worker processes (the measure that the others' load disturbs least), that figure over 2
+cores and per image set beside :data:`CPU_TARGET_MS` (the CPU per image set that two free
+cores turn into the target), the CPU seconds of this process (the capture check and the
+manifest), the seconds per stage in the workers summed over the scenes (wall clock in each
+worker: close to its CPU time unless the machine is overloaded), the largest peak resident
+memory (``VmHWM``) of a worker and the data set's size. CPU time and memory are sampled from
+``/proc`` while the workers run (every 0.2 s; a worker's last 0.2 s can be missed).
 
-Usage: ``python benchmarks/bench_paper_scale.py [--runs N] [--workers N]``.
+``--scenes N`` annotates the first N scenes of such a capture instead (their lightings as in
+the full one, in ``bench_out/paper_scale_capture_<N>``), to try a change quickly: compare the
+CPU per image set; the targets are the full capture's.
+
+Usage: ``python benchmarks/bench_paper_scale.py [--runs N] [--workers N] [--scenes N]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import statistics
 import sys
@@ -48,6 +56,8 @@ TARGET_S = 75.0
 #: The issue's estimate at 67d3911: 1 037 x 0.146 s.
 ESTIMATE_S = 151.0
 TARGET_PEAK_MB = 1536.0
+#: CPU per image set at which two free cores annotate the paper's data set in TARGET_S.
+CPU_TARGET_MS = 2 * 1000 * TARGET_S / IMAGE_SETS
 _SAMPLE_S = 0.2
 
 
@@ -173,46 +183,67 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--workers", type=int, default=None, help="default: every core")
+    parser.add_argument("--scenes", type=int, default=SCENES,
+                        help=f"annotate the first N scenes only [{SCENES}]")
     args = parser.parse_args(argv)
+    if not 1 <= args.scenes <= SCENES:
+        parser.error(f"--scenes must be 1 to {SCENES}")
     sources = ensure_capture(OUT / "paper_scale_sources", SOURCE_SCENES, SOURCE_LIGHTINGS)
-    counts = lighting_counts()
-    capture = ensure_copied_capture(sources, OUT / "paper_scale_capture", counts)
+    counts = lighting_counts()[:args.scenes]
+    suffix = "" if args.scenes == SCENES else f"_{args.scenes}"
+    capture = ensure_copied_capture(sources, OUT / f"paper_scale_capture{suffix}", counts)
     rig = sources / "truth" / "rig.yaml"
     dataset = OUT / "paper_scale_dataset"
 
-    walls, stages, peaks, loads, cpus = [], [], [], [], []
+    walls, stages, peaks, loads, cpus, main_cpus, sizes = [], [], [], [], [], [], []
     for _ in range(args.runs):
         shutil.rmtree(dataset, ignore_errors=True)
+        main_cpu = _own_cpu_seconds()
         with WorkerUsage() as usage:
             result = annotate_capture(capture, rig, dataset, workers=args.workers)
+        main_cpus.append(_own_cpu_seconds() - main_cpu)
         loads.append(os.getloadavg()[0])
-        assert len(result.annotated) == SCENES and not result.skipped, "scenes were kept"
+        assert len(result.annotated) == len(counts) and not result.skipped, "scenes were kept"
         workers = {int(name.split()[1]) for name in result.placement.tasks_per_worker}
         peaks.append(max(usage.peaks.get(pid, 0.0) for pid in workers))
         cpus.append(sum(usage.cpu_seconds.get(pid, 0.0) for pid in workers))
         walls.append(result.seconds["wall"])
         stages.append(result.seconds)
+        sizes.append(sum(path.stat().st_size for path in dataset.rglob("*") if path.is_file()))
 
     wall = statistics.median(walls)
     peak = statistics.median(peaks)
     cpu_total = statistics.median(cpus)
-    print(f"{SCENES} scenes, {sum(counts)} image sets, full resolution, "
+    image_sets = sum(counts)
+    cpu_ms = 1000 * cpu_total / image_sets
+    print(f"{len(counts)} scenes, {image_sets} image sets, full resolution, "
           f"{len(workers)} worker(s), median of {args.runs} run(s) "
           f"(1-minute load average {', '.join(f'{load:.1f}' for load in loads)}):")
-    print(f"  annotate  {wall:7.1f} s   (target <= {TARGET_S:.0f} s; estimate at 67d3911 "
-          f"{ESTIMATE_S:.0f} s)  {'ok' if wall <= TARGET_S else 'SLOW'}")
-    print(f"  per image set {1000 * wall / sum(counts):.0f} ms (146 ms at 67d3911)")
-    print(f"  CPU of the workers {cpu_total:.0f} s ({1000 * cpu_total / sum(counts):.0f} ms per "
-          f"image set), {cpu_total / 2:.0f} s over 2 cores")
+    if len(counts) == SCENES:
+        print(f"  annotate  {wall:7.1f} s   (target <= {TARGET_S:.0f} s; estimate at 67d3911 "
+              f"{ESTIMATE_S:.0f} s)  {'ok' if wall <= TARGET_S else 'SLOW'}")
+    else:
+        print(f"  annotate  {wall:7.1f} s   (the targets are the {SCENES} scenes')")
+    print(f"  per image set {1000 * wall / image_sets:.0f} ms (146 ms at 67d3911)")
+    print(f"  CPU of the workers {cpu_total:.0f} s ({cpu_ms:.0f} ms per image set; "
+          f"<= {CPU_TARGET_MS:.0f} ms meets the target on 2 free cores), "
+          f"{cpu_total / 2:.0f} s over 2 cores; this process {statistics.median(main_cpus):.1f} s")
     print(f"  peak memory per worker {peak:.0f} MB   (target <= {TARGET_PEAK_MB:.0f} MB)  "
           f"{'ok' if peak <= TARGET_PEAK_MB else 'HIGH'}")
+    print(f"  data set {statistics.median(sizes) / 1e9:.2f} GB")
     names = [name for name in stages[0] if name != "wall"]
     cpu = {name: statistics.median(s.get(name, 0.0) for s in stages) for name in names}
-    print(f"  seconds per stage in the workers (summed over scenes, median over runs; "
+    print(f"  wall seconds per stage in the workers (summed over scenes, median over runs; "
           f"{sum(cpu.values()):.0f} in all): " + ", ".join(
               f"{name} {seconds:.1f}" for name, seconds in
               sorted(cpu.items(), key=lambda item: -item[1])))
-    return 0 if wall <= TARGET_S and peak <= TARGET_PEAK_MB else 1
+    fast = wall <= TARGET_S if len(counts) == SCENES else cpu_ms <= CPU_TARGET_MS
+    return 0 if fast and peak <= TARGET_PEAK_MB else 1
+
+
+def _own_cpu_seconds() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
 
 
 if __name__ == "__main__":
