@@ -2,7 +2,8 @@
 
 Files (names relative to ``scenes/<id>/``)::
 
-    im0_<kk>.png im1_<kk>.png   rectified left/right image, lighting kk
+    im0_<kk>.png im1_<kk>.png   rectified left/right image, lighting kk (camera images are
+                                uncompressed PNG: write_image(compress=False))
     undistorted/im0_<kk>.png ...    with --images undistorted: lens distortion removed only
     raw/im0_<kk>.png ...        with --images raw: as read from the capture (8-bit grey)
     calib_opencv.yml            with either: sensor2's K1 D1 K2 D2 R T and R1 R2 P1 P2 Q
@@ -140,4 +141,4 @@ def hash_scene_files(folder: str | os.PathLike) -> dict[str, str]:
 
 
 def _mask(flags: np.ndarray) -> np.ndarray:
-    return np.where(flags, MASK_VALID, 0).astype(np.uint8)
+    return np.multiply(flags, MASK_VALID, dtype=np.uint8)
