@@ -6,8 +6,9 @@ the fits' nominal results, so the correlations between the parameters (the axis,
 
 - the ball scans of the axis fit are resampled with replacement (whole scans: each gives
   one centre; the drawn centres keep the turning order that orients the axis);
-- the checkerboard views of the stereo calibration are resampled likewise, their corners
-  detected once (:mod:`transpec3d.stereo.bootstrap`: one Gauss–Newton step per replicate);
+- the stereo calibration's corners (detected once) are moved by noise of its residuals'
+  variance and re-fitted (:mod:`transpec3d.stereo.bootstrap`: the parametric bootstrap, one
+  Gauss–Newton step per replicate; too few views to resample them);
 - the sphere-bar poses are resampled and the scale decision is taken again;
 - a hemisphere or a prism face is one of four (or two), too few to resample, so the
   *points* of each fit are resampled instead, with Poisson(1) weights (the Poisson
@@ -235,5 +236,4 @@ def _plane_normal_replicate(points: np.ndarray, normal: np.ndarray, rng) -> np.n
 def _stereo_replicate(stereo, nominal: tuple, rng) -> tuple:
     if stereo is None:
         return nominal
-    drawn = rng.integers(0, stereo.views, stereo.views)
-    return stereo.replicate(np.bincount(drawn, minlength=stereo.views))
+    return stereo.replicate(rng.standard_normal(stereo.free_parameters))

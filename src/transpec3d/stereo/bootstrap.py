@@ -1,24 +1,29 @@
-"""Bootstrap replicates of a stereo calibration over its checkerboard views, without re-fitting.
+"""Bootstrap replicates of a stereo calibration from its corners' residual noise, without
+re-fitting.
 
-A bootstrap replicate resamples the V used views with replacement and calibrates again. A
-full re-fit (``cv2.stereoCalibrate`` to convergence) costs as much as the calibration itself
-per replicate, and a re-fit with a loose termination criterion is not cheap enough either:
-OpenCV's damped Levenberg–Marquardt moves slowly along the ill-conditioned focal / distance
-direction, so a few iterations from the nominal solution under-state the spread (by about
-2× in ``T_z`` and the focal length on the simulator's views).
+A resampling of the V checkerboard views (with replacement) sees the corner noise only
+through the scatter between views: with 15–20 views its own spread is too uncertain to
+trust. On the simulator the spread of the resampled calibrations varied by 2× between
+calibration seeds, and a seed whose views happened to agree put the truth 2.8 of its
+standard deviations off in ``cx1``. Instead each replicate is the parametric (residual)
+bootstrap's: the detected corners moved by independent noise of the fit's own residual
+variance ``σ² = Σ r² / (n - p)`` (n residuals, p free parameters with the board poses) and
+re-fitted by one undamped Gauss–Newton step from the nominal solution. For a linearised
+fit that step is ``-(JᵀJ)⁻¹ Jᵀ ε``, so the replicates are draws of ``N(0, σ² N⁻¹)`` with N
+the normal matrix of the shared parameters, each view's board pose eliminated (its Schur
+complement); they are drawn as such. The replicates differ from the nominal by a few
+hundredths of a pixel of reprojection, where the fit is linear, so this is exact to first
+order. Over 12 simulated calibration seeds the truth's z-scores in these replicates have an
+RMS near 1 in every camera parameter (benchmarks/bench_uncertainty.py prints the check).
 
-Instead each replicate is one undamped Gauss–Newton step from the nominal solution with the
-views weighted by how often the replicate drew them (the linearised, or "one-step",
-bootstrap; Davison & Hinkley 1997, §6.2). The replicates differ from the nominal by a few
-hundredths of a pixel of reprojection, where the reprojection error is quadratic, so the step
-is exact to first order. Each view's board pose is eliminated in advance (its Schur
-complement), so a replicate costs a solve of the small system of the shared parameters; the
-Jacobian (``cv2.projectPoints`` and ``cv2.composeRT``) is built once.
+What the residuals cannot show — a bias every corner detection shares — the bootstrap does
+not report.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -38,7 +43,7 @@ _FIXED_DISTORTION = {cv2.CALIB_FIX_K1: (0,), cv2.CALIB_FIX_K2: (1,),
 
 @dataclass(frozen=True, eq=False)
 class StereoLinearisation:
-    """A stereo calibration linearised about its solution, per view.
+    """A stereo calibration linearised about its solution.
 
     Built by :func:`linearise_stereo`; :meth:`replicate` gives the raw cameras of a
     bootstrap replicate.
@@ -50,44 +55,46 @@ class StereoLinearisation:
     basis : ndarray (P, F)
         The F free directions (the calibration flags' constraints) in the full parameter
         vector ``[fx fy cx cy D1 | fx fy cx cy D2 | rotation vector of R | T]``.
-    reduced_normal : ndarray (V, F, F)
-        Each view's Gauss–Newton normal matrix with its board pose eliminated.
-    reduced_gradient : ndarray (V, F)
-        The same for the gradient of its squared reprojection error.
+    normal : ndarray (F, F)
+        The Gauss–Newton normal matrix of the free parameters (px⁻² per unit), each view's
+        board pose eliminated.
+    residual_variance : float
+        σ² of one corner coordinate's residual (px²), with the degrees of freedom the fit
+        used.
     """
 
     nominal: tuple
     basis: np.ndarray
-    reduced_normal: np.ndarray
-    reduced_gradient: np.ndarray
+    normal: np.ndarray
+    residual_variance: float
 
     @property
-    def views(self) -> int:
-        """Number of views V."""
-        return len(self.reduced_normal)
+    def free_parameters(self) -> int:
+        """Number of free parameters F (the length of :meth:`replicate`'s draws)."""
+        return self.basis.shape[1]
 
-    def replicate(self, counts: np.ndarray) -> tuple:
-        """``(K1, D1, K2, D2, R, T)`` of the calibration with view v counted ``counts[v]`` times.
+    @cached_property
+    def _covariance_factor(self) -> np.ndarray:
+        """L (F, F) with ``L Lᵀ = σ² N⁻¹``, Jacobi-scaled (focal px beside distortion)."""
+        scale = 1.0 / np.sqrt(np.diag(self.normal))
+        inverse = np.linalg.inv(self.normal * np.outer(scale, scale))
+        return np.sqrt(self.residual_variance) * scale[:, None] * np.linalg.cholesky(inverse)
+
+    def replicate(self, standard_normal: np.ndarray) -> tuple:
+        """``(K1, D1, K2, D2, R, T)`` of the replicate a standard normal draw gives.
 
         Parameters
         ----------
-        counts : ndarray (V,) of int
-            How often the replicate drew each view (a multinomial draw sums to V).
+        standard_normal : ndarray (F,)
+            Independent N(0, 1) draws (all zeros: the nominal calibration).
 
         Returns
         -------
         tuple of ndarray
-            The replicate's raw cameras; all ones gives the nominal calibration back.
+            The replicate's raw cameras.
         """
-        counts = np.asarray(counts, dtype=float)
-        step = self._step(counts) - self._step(np.ones(self.views))
+        step = self._covariance_factor @ np.asarray(standard_normal, dtype=float)
         return _apply(self.nominal, self.basis @ step)
-
-    def _step(self, counts: np.ndarray) -> np.ndarray:
-        normal = np.einsum("v,vij->ij", counts, self.reduced_normal)
-        gradient = counts @ self.reduced_gradient
-        scale = 1.0 / np.sqrt(np.diag(normal))  # Jacobi scaling: focal px beside distortion
-        return -scale * np.linalg.solve(normal * np.outer(scale, scale), gradient * scale)
 
 
 def linearise_stereo(board: BoardViews, K1, D1, K2, D2, R, T) -> StereoLinearisation:
@@ -108,7 +115,8 @@ def linearise_stereo(board: BoardViews, K1, D1, K2, D2, R, T) -> StereoLinearisa
 
     Examples
     --------
-    Resampling the views of a synthetic calibration moves its baseline by a little:
+    A synthetic calibration with corner noise 0.1 px: the residual σ comes back, and a
+    replicate moves the baseline by a little:
 
     >>> import numpy as np
     >>> from transpec3d.stereo.calibrate import BoardViews, board_points
@@ -127,9 +135,11 @@ def linearise_stereo(board: BoardViews, K1, D1, K2, D2, R, T) -> StereoLinearisa
     >>> board = BoardViews(grid, np.array([v[0] for v in views]),
     ...                    np.array([v[1] for v in views]), (640, 480), cv2.CALIB_FIX_K3)
     >>> model = linearise_stereo(board, K, D, K, D, np.eye(3), np.array([-60.0, 0, 0]))
-    >>> np.allclose(model.replicate(np.ones(8))[5], [-60.0, 0, 0])
+    >>> bool(0.08 < np.sqrt(model.residual_variance) < 0.12)
     True
-    >>> shift = model.replicate(np.array([2, 0, 1, 1, 0, 2, 1, 1]))[5] - [-60.0, 0, 0]
+    >>> np.allclose(model.replicate(np.zeros(model.free_parameters))[5], [-60.0, 0, 0])
+    True
+    >>> shift = model.replicate(rng.standard_normal(model.free_parameters))[5] - [-60.0, 0, 0]
     >>> bool(0 < np.abs(shift).max() < 1)
     True
     """
@@ -137,19 +147,21 @@ def linearise_stereo(board: BoardViews, K1, D1, K2, D2, R, T) -> StereoLinearisa
     K1, D1, K2, D2, R, T = nominal
     rotation = cv2.Rodrigues(R)[0].ravel()
     basis = _free_basis(board.calibrate_flags, K1, D1.size, K2, D2.size)
-    normals, gradients = [], []
+    normal = np.zeros((basis.shape[1], basis.shape[1]))
+    squared, residuals = 0.0, 0
     for left, right in zip(board.left, board.right):
         pose = _board_pose(board.board_points, left, K1, D1)
         jac_shared, jac_pose, residual = _view_jacobian(board.board_points, left, right, pose,
                                                         nominal, rotation)
         jac_shared = jac_shared @ basis
-        pose_normal_inv = np.linalg.inv(jac_pose.T @ jac_pose)
         coupling = jac_shared.T @ jac_pose
-        normals.append(jac_shared.T @ jac_shared - coupling @ pose_normal_inv @ coupling.T)
-        gradients.append(jac_shared.T @ residual
-                         - coupling @ pose_normal_inv @ (jac_pose.T @ residual))
-    return StereoLinearisation(nominal=nominal, basis=basis, reduced_normal=np.array(normals),
-                               reduced_gradient=np.array(gradients))
+        normal += (jac_shared.T @ jac_shared
+                   - coupling @ np.linalg.inv(jac_pose.T @ jac_pose) @ coupling.T)
+        squared += float(residual @ residual)
+        residuals += residual.size
+    fitted = basis.shape[1] + _POSE * len(board.left)
+    return StereoLinearisation(nominal=nominal, basis=basis, normal=normal,
+                               residual_variance=squared / max(residuals - fitted, 1))
 
 
 def _board_pose(points, corners, K, D) -> np.ndarray:
