@@ -31,7 +31,9 @@ which the diagonals' edge signs tell: its two candidates are computed directly (
 pixels take the general way, triangle by triangle). The edge expressions are exactly the
 reference's, so pixels on triangle edges are decided identically; the barycentric weights
 use half the absolute cross products instead of the reference's Heron formula, which
-cancels to NaN on some edges.
+cancels to NaN on some edges. Two intrinsics compute in vector lanes what every pixel
+of an ordinary cell needs: :func:`_cell_edges` the eight edge signs, :func:`_diagonal_pair`
+both diagonals' candidates; each lane rounds exactly as the scalar expressions.
 
 The pixel state of a band (``acc``, ``count``, ``span``; never cleared but ``count``, a
 pixel's first candidate sets the rest) is laid out as :mod:`._pixel_state` describes, with
@@ -49,7 +51,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from transpec3d.raster._average_kernel import pixel_average
 from transpec3d.raster._pixel_state import (
@@ -80,6 +85,25 @@ _FLAT_SIDE = 1e-3
 # The raster lines of the auto discontinuity rule: rows, columns, diagonals, antidiagonals.
 _LINE_STEP_Y = (0, 1, 1, 1)
 _LINE_STEP_X = (1, 0, 1, -1)
+# Vectors of the intrinsics (:func:`_cell_edges`, :func:`_diagonal_pair`).
+_F64 = ir.DoubleType()
+_PAIR = ir.VectorType(_F64, 2)
+_QUAD = ir.VectorType(_F64, 4)
+_INDEX_PAIR = ir.VectorType(ir.IntType(64), 2)
+
+
+def _vector(builder, vector_type, lanes):
+    """The LLVM vector of type `vector_type` with the scalar values `lanes`."""
+    vector = ir.Constant(vector_type, ir.Undefined)
+    for index, value in enumerate(lanes):
+        vector = builder.insert_element(vector, value, ir.Constant(ir.IntType(32), index))
+    return vector
+
+
+def _lanes(builder, vector):
+    """The scalar values of an LLVM vector, as a list."""
+    return [builder.extract_element(vector, ir.Constant(ir.IntType(32), index))
+            for index in range(vector.type.count)]
 
 
 @njit(cache=True, nogil=True)
@@ -670,18 +694,40 @@ def _inside(d01, d12, d20):
     return int((min(d01, d12, d20) >= 0.0) | (max(d01, d12, d20) <= 0.0))
 
 
-@njit(cache=True, inline="always")
-def _cell_edges(px, py, x0, y0, x1, y1, x2, y2, x3, y3):
+@intrinsic
+def _cell_edges(typingctx, px, py, x0, y0, x1, y1, x2, y2, x3, y3):
     """The eight edge signs of pixel (px, py) for a cell's corner slots 0-3.
 
     ``f[k]`` is the edge slot k → k+1, ``g[k]`` slot k+2 → k (indices mod 4), each with
     the pivot the reference uses; triangle t of a full cell has the edges f[t], f[t+1]
-    and g[t].
+    and g[t]. Each is :func:`_edge_sign`, rounded alike, the four f and the four g in
+    the lanes of two vectors. Returns ``(f0, f1, f2, f3, g0, g1, g2, g3)``.
     """
-    return (_edge_sign(px, py, x0, y0, x1, y1), _edge_sign(px, py, x1, y1, x2, y2),
-            _edge_sign(px, py, x2, y2, x3, y3), _edge_sign(px, py, x3, y3, x0, y0),
-            _edge_sign(px, py, x2, y2, x0, y0), _edge_sign(px, py, x3, y3, x1, y1),
-            _edge_sign(px, py, x0, y0, x2, y2), _edge_sign(px, py, x1, y1, x3, y3))
+    signature = types.UniTuple(types.float64, 8)(*([types.float64] * 10))
+
+    def codegen(context, builder, signature, args):
+        px, py, x0, y0, x1, y1, x2, y2, x3, y3 = args
+        xs, ys = (x0, x1, x2, x3), (y0, y1, y2, y3)
+
+        def quad(lanes):
+            return _vector(builder, _QUAD, lanes)
+
+        def edge_signs(a_slots, b_slots):
+            # (px - bx) * (ay - by) - (ax - bx) * (py - by), lane by lane
+            bx = quad([xs[k] for k in b_slots])
+            by = quad([ys[k] for k in b_slots])
+            return builder.fsub(
+                builder.fmul(builder.fsub(quad([px] * 4), bx),
+                             builder.fsub(quad([ys[k] for k in a_slots]), by)),
+                builder.fmul(builder.fsub(quad([xs[k] for k in a_slots]), bx),
+                             builder.fsub(quad([py] * 4), by)))
+
+        f = edge_signs((0, 1, 2, 3), (1, 2, 3, 0))
+        g = edge_signs((2, 3, 0, 1), (0, 1, 2, 3))
+        return context.make_tuple(builder, signature.return_type,
+                                  _lanes(builder, f) + _lanes(builder, g))
+
+    return signature, codegen
 
 
 @njit(cache=True, inline="always")
@@ -700,7 +746,8 @@ def _ordinary_pair(f0, f1, f2, f3, g0, g1, g2, g3, orientation, v0, v1, v2, v3):
     slivers keeps rounding from reversing all three signs of a triangle, so a pixel off
     both diagonals can only be in triangle 0 or 1 as f1 says, and in 3 or 2 as f3 says:
     the exact tests of the other triangles fail. Both candidates are computed as
-    :func:`_candidate` does (:func:`_barycentric`), in each triangle's vertex order.
+    :func:`_candidate` does (:func:`_barycentric`), in each triangle's vertex order
+    (:func:`_diagonal_pair`).
 
     Parameters are the pixel's edge signs (:func:`_cell_edges`), the cell's orientation
     and its corner values in slot order. Returns ``(found, value_a, weight_a, slot_a,
@@ -708,26 +755,86 @@ def _ordinary_pair(f0, f1, f2, f3, g0, g1, g2, g3, orientation, v0, v1, v2, v3):
     the slot (0-3: TL, TR, BL, BR) of its raster index; ``found`` is False for a pixel on
     a diagonal or outside a triangle, which takes the general way.
     """
-    side_a = f1 * orientation
-    side_b = f3 * orientation
-    up_a = side_a > 0.0
-    up_b = side_b > 0.0
-    in_a = ((f0 * orientation >= 0.0) & (g0 * orientation >= 0.0) if up_a else
-            (f2 * orientation <= 0.0) & (g1 * orientation <= 0.0))
-    in_b = ((f0 * orientation >= 0.0) & (g3 * orientation >= 0.0) if up_b else
-            (f2 * orientation <= 0.0) & (g2 * orientation <= 0.0))
-    found = (side_a != 0.0) & (side_b != 0.0) & in_a & in_b
-    value_a, weight_a, vertex_a = _barycentric(
-        abs(f1) if up_a else abs(f2), abs(g0) if up_a else abs(g1),
-        abs(f0) if up_a else abs(f1), v0 if up_a else v1, v1 if up_a else v2,
-        v2 if up_a else v3)
-    value_b, weight_b, vertex_b = _barycentric(
-        abs(f0) if up_b else abs(f3), abs(g3) if up_b else abs(g2),
-        abs(f3) if up_b else abs(f2), v3 if up_b else v2, v0 if up_b else v3,
-        v1 if up_b else v0)
+    (found, value_a, weight_a, vertex_a, value_b, weight_b, vertex_b,
+     first_a, first_b) = _diagonal_pair(f0, f1, f2, f3, g0, g1, g2, g3, orientation, v0, v1,
+                                        v2, v3)
     # Triangle t's vertex k is slot (t + k) mod 4.
-    return (found, value_a, weight_a, (1 - up_a + vertex_a) & 3, value_b, weight_b,
-            (2 + up_b + vertex_b) & 3)
+    return (found, value_a, weight_a, (1 - first_a + vertex_a) & 3, value_b, weight_b,
+            (2 + first_b + vertex_b) & 3)
+
+
+@intrinsic
+def _diagonal_pair(typingctx, f0, f1, f2, f3, g0, g1, g2, g3, orientation, v0, v1, v2, v3):
+    """:func:`_ordinary_pair`'s tests and candidates, both diagonals at once.
+
+    Diagonal a's triangle is 0 where ``side_a = f1 * orientation > 0`` and 1 elsewhere,
+    b's 3 where ``side_b = f3 * orientation > 0`` and 2 elsewhere; each candidate is
+    :func:`_barycentric` of the sizes of the pixel's edge signs opposite the triangle's
+    vertices and their values. The two diagonals are the two lanes of vectors: one
+    division instead of two, and the choice of triangle is a select in each lane (the
+    compiler turns scalar selects into branches, which the diagonals' sides, as good as
+    random from pixel to pixel, mispredict). Each lane rounds exactly as the scalar
+    expressions. Returns ``(found, value_a, weight_a, vertex_a, value_b, weight_b,
+    vertex_b, first_a, first_b)``, ``first_a`` 1 for triangle 0 (else 0), ``first_b`` 1
+    for triangle 3.
+    """
+    signature = types.Tuple((types.boolean,) + (types.float64, types.float64, types.int64) * 2
+                            + (types.int64, types.int64))(*([types.float64] * 13))
+
+    def codegen(context, builder, signature, args):
+        f0, f1, f2, f3, g0, g1, g2, g3, orientation, v0, v1, v2, v3 = args
+
+        def pair(lane_a, lane_b):
+            return _vector(builder, _PAIR, (lane_a, lane_b))
+
+        absolute = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(_PAIR, [_PAIR]), "llvm.fabs.v2f64")
+
+        def size_pair(lane_a, lane_b):
+            return builder.call(absolute, [pair(lane_a, lane_b)])
+
+        def signs(lane_a, lane_b, relation):
+            # (lane * orientation) relation 0, per lane
+            oriented = builder.fmul(pair(lane_a, lane_b), pair(orientation, orientation))
+            return builder.fcmp_ordered(relation, oriented, ir.Constant(_PAIR, [0.0, 0.0]))
+
+        first = signs(f1, f3, ">")
+        # Inside triangle 0 / 3: f0 and g0 / g3 turn like the cell; inside 1 / 2: f2 and
+        # g1 / g2 the other way.
+        inside = builder.or_(
+            builder.and_(first, builder.and_(signs(f0, f0, ">="), signs(g0, g3, ">="))),
+            builder.and_(signs(f1, f3, "<"), builder.and_(signs(f2, f2, "<="),
+                                                          signs(g1, g2, "<="))))
+        found = builder.and_(*_lanes(builder, inside))
+        # Triangle 0: (f1, g0, f0) opposite slots 0, 1, 2; 1: (f2, g1, f1), slots 1, 2, 3;
+        # 3: (f0, g3, f3), slots 3, 0, 1; 2: (f3, g2, f2), slots 2, 3, 0.
+        a0 = builder.select(first, size_pair(f1, f0), size_pair(f2, f3))
+        a1 = builder.select(first, size_pair(g0, g3), size_pair(g1, g2))
+        a2 = builder.select(first, size_pair(f0, f3), size_pair(f1, f2))
+        w0 = builder.select(first, pair(v0, v3), pair(v1, v2))
+        w1 = builder.select(first, pair(v1, v0), pair(v2, v3))
+        w2 = builder.select(first, pair(v2, v1), pair(v3, v0))
+        inverse_total = builder.fdiv(ir.Constant(_PAIR, [1.0, 1.0]),
+                                     builder.fadd(builder.fadd(a0, a1), a2))
+        value = builder.fadd(
+            builder.fadd(builder.fmul(w0, builder.fmul(a0, inverse_total)),
+                         builder.fmul(w1, builder.fmul(a1, inverse_total))),
+            builder.fmul(w2, builder.fmul(a2, inverse_total)))
+        a01 = builder.select(builder.fcmp_ordered(">", a0, a1), a0, a1)
+        weight = builder.fmul(builder.select(builder.fcmp_ordered(">", a01, a2), a01, a2),
+                              inverse_total)
+        vertex = builder.select(
+            builder.fcmp_ordered(">=", a2, a01), ir.Constant(_INDEX_PAIR, [2, 2]),
+            builder.select(builder.fcmp_ordered(">=", a1, a0),
+                           ir.Constant(_INDEX_PAIR, [1, 1]), ir.Constant(_INDEX_PAIR, [0, 0])))
+        candidates = zip(_lanes(builder, value), _lanes(builder, weight),
+                         _lanes(builder, vertex))
+        return context.make_tuple(
+            builder, signature.return_type,
+            [found, *(part for candidate in candidates for part in candidate),
+             *_lanes(builder, builder.zext(first, _INDEX_PAIR))])
+
+    return signature, codegen
 
 
 @njit(cache=True, inline="always")
