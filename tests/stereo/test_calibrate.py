@@ -18,6 +18,7 @@ from transpec3d.stereo.calibrate import (
     calibrate_from_corners,
     detect_corners,
 )
+from transpec3d.stereo.corners import refine_corners
 from transpec3d.stereo.rectify import rectify_pair
 
 SCALE = 0.4  # 646 x 496 px, f = 960 px: same field of view as the full-size pair
@@ -217,6 +218,62 @@ def test_board_with_three_circle_marker_is_detected(sensor2_truth, board, render
                                     cv2.Rodrigues(pose[:3, :3])[0], pose[:3, 3], truth.K1, truth.D1)
     assert plain is not None and required is not None
     assert np.abs(plain - expected.reshape(-1, 2)).max() < 0.2
+
+
+def _sb_corners(image, inner_corners):
+    """The corners the way detect_corners found them before its quick search:
+    findChessboardCornersSB refined once."""
+    found, corners = cv2.findChessboardCornersSB(image, inner_corners, flags=DETECTION_FLAGS)
+    assert found
+    return refine_corners(image, corners.reshape(-1, 2).astype(float), inner_corners)
+
+
+@pytest.mark.parametrize("scale", [0.5, 1.0])  # the demo's images and full size
+def test_quick_search_gives_the_sb_corners_in_their_order(sensor2_truth, board, scale,
+                                                         monkeypatch):
+    """The classic detector's corners, reordered and refined twice, agree with the refined
+    findChessboardCornersSB ones to 0.01 px on boards turned every way and rendered as the
+    simulator does (4 × 4 samples per pixel, noise 1 grey level), and are as close to the
+    exact corners; findChessboardCornersSB is not called."""
+    truth = sensor2_truth(scale)
+    poses = default_board_poses(4, board.distance_mm, np.random.default_rng(11), calib=truth,
+                                max_shift_mm=SHIFT_MM)
+    turns = [make_transform(cv2.Rodrigues(np.array([0.0, 0.0, angle]))[0], [0.0, 0.0, 0.0])
+             for angle in np.deg2rad([0.0, 100.0, 180.0, 260.0])]
+    poses = [pose @ turn for pose, turn in zip(poses, turns)]  # turned in the board plane
+    views = render_checkerboard_views(truth, poses, board.inner_corners, board.square_mm,
+                                      supersample=4, noise=1.0, rng=np.random.default_rng(2))
+    exact = _true_corners(poses, truth.K1, truth.D1, np.eye(4), board).reshape(len(poses), -1, 2)
+    expected = [_sb_corners(left, board.inner_corners) for left, _ in views]
+
+    def no_sb(*args, **kwargs):
+        raise AssertionError("findChessboardCornersSB called")
+
+    monkeypatch.setattr(cv2, "findChessboardCornersSB", no_sb)
+    for (left, _), want, true in zip(views, expected, exact):
+        got = detect_corners(left, board.inner_corners)
+        assert np.abs(got - want).max() < 0.01
+        assert np.abs(want - true).max() < 0.1  # SB's order is the renderer's
+        assert np.sqrt(((got - true) ** 2).mean()) < 1.2 * np.sqrt(((want - true) ** 2).mean())
+
+
+def test_where_the_quick_search_fails_sb_searches(capture, board, monkeypatch):
+    """No board for the classic detector, a half-turn symmetric board, or the marker
+    required: findChessboardCornersSB's refined corners, as before."""
+    left = capture["views"][0][0]
+    expected = _sb_corners(left, board.inner_corners)
+    monkeypatch.setattr(cv2, "findChessboardCorners", lambda *args, **kwargs: (False, None))
+    np.testing.assert_array_equal(detect_corners(left, board.inner_corners), expected)
+    monkeypatch.undo()
+    calls = []
+    original = cv2.findChessboardCorners
+    monkeypatch.setattr(cv2, "findChessboardCorners",
+                        lambda *args, **kwargs: calls.append(args) or original(*args, **kwargs))
+    symmetric = (board.inner_corners[0] - 1, board.inner_corners[1])  # both even
+    assert detect_corners(left, symmetric) is None  # SB wants the whole board
+    with_marker = detect_corners(left, board.inner_corners,
+                                 flags=DETECTION_FLAGS | cv2.CALIB_CB_MARKER)
+    assert with_marker is None and calls == []  # this board has no marker
 
 
 def test_given_calibration_file_wins_over_checkerboards(capture, sensor2_parameters, tmp_path):

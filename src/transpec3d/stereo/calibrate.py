@@ -6,7 +6,9 @@ calibration input and calls it.
 
 Corners come from ``cv2.findChessboardCornersSB`` (boards with the three-circle marker are
 found too), refined on the straight edges through them
-(:func:`transpec3d.stereo.corners.refine_corners`). Each camera is calibrated alone for a
+(:func:`transpec3d.stereo.corners.refine_corners`); the classic
+``cv2.findChessboardCorners``, some 50 times faster, is tried first and
+``findChessboardCornersSB`` searches only where it fails (:func:`detect_corners`). Each camera is calibrated alone for a
 start (``cv2.calibrateCamera``), then both jointly with ``cv2.stereoCalibrateExtended``, which also
 gives every view's reprojection RMS. Views whose RMS exceeds ``reject_factor`` × the median
 (and ``reject_floor_px``) are dropped and the pair is calibrated again without them.
@@ -27,6 +29,10 @@ from transpec3d.errors import TranspecError
 from transpec3d.stereo.corners import refine_corners
 
 DETECTION_FLAGS = cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
+#: ``cv2.findChessboardCorners`` flags of the quick search before ``findChessboardCornersSB``:
+#: without the adaptive threshold it misses boards under uneven light; normalising the image
+#: found no more boards and made its failures 4 times slower.
+QUICK_FLAGS = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_FAST_CHECK
 MIN_VIEWS = 3
 _CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
 
@@ -150,7 +156,14 @@ def detect_corners(image: np.ndarray, inner_corners, *,
     """Checkerboard inner corners (cols·rows, 2) in a grey image, or None if not found.
 
     ``cv2.findChessboardCornersSB`` finds the board; every corner is then refined on the
-    edges through it (:func:`~transpec3d.stereo.corners.refine_corners`).
+    edges through it (:func:`~transpec3d.stereo.corners.refine_corners`). First, on a board
+    whose colours fix the corner order (one count odd, the other even, both >= 3) and without
+    ``cv2.CALIB_CB_MARKER``, the classic ``cv2.findChessboardCorners`` (:data:`QUICK_FLAGS`)
+    tries: its corners, put in ``findChessboardCornersSB``'s order (the first square light),
+    are refined twice (their start is 0.2-0.3 px off, SB's a few hundredths; the second
+    pass starts where SB's refinement ends), and kept only if every corner was refined; they
+    then agree with the refined SB corners to within 0.01 px. Otherwise
+    ``findChessboardCornersSB`` searches as before.
 
     Parameters
     ----------
@@ -163,10 +176,56 @@ def detect_corners(image: np.ndarray, inner_corners, *,
         three-circle marker.
     """
     counts = check_inner_corners(inner_corners)
+    if _order_fixed_by_colours(counts) and not int(flags) & cv2.CALIB_CB_MARKER:
+        quick = _quick_corners(image, counts)
+        if quick is not None:
+            return quick
     found, corners = cv2.findChessboardCornersSB(image, counts, flags=int(flags))
     if not found:
         return None
     return refine_corners(image, corners.reshape(-1, 2).astype(np.float64), counts)
+
+
+def _order_fixed_by_colours(counts) -> bool:
+    """Whether the squares' colours tell the board's half turns apart (one count odd, the
+    other even), with a third corner along each row to compare two squares."""
+    return (counts[0] + counts[1]) % 2 == 1 and min(counts) >= 3
+
+
+def _quick_corners(image: np.ndarray, counts) -> np.ndarray | None:
+    """``cv2.findChessboardCorners``' corners in SB's order, refined twice; None if it
+    finds no board or a corner could not be refined (the board near the image border,
+    or a corner it misplaced)."""
+    found, corners = cv2.findChessboardCorners(image, counts, flags=QUICK_FLAGS)
+    if not found:
+        return None
+    corners = _light_square_first(image, corners.reshape(-1, 2).astype(np.float64), counts)
+    for _ in range(2):
+        corners, refined = refine_corners(image, corners, counts, return_refined=True)
+        if not refined.all():
+            return None
+    return corners
+
+
+def _light_square_first(image: np.ndarray, corners: np.ndarray, counts) -> np.ndarray:
+    """Corners (cols·rows, 2) in ``findChessboardCornersSB``'s order: row after row, a row
+    turning clockwise into the next in the image (x right, y down), and the square between
+    the first four corners light."""
+    cols, rows = counts
+    grid = corners.reshape(rows, cols, 2)
+    along_row, along_column = grid[0, 1] - grid[0, 0], grid[1, 0] - grid[0, 0]
+    if along_row[0] * along_column[1] - along_row[1] * along_column[0] < 0:
+        grid = grid[::-1]  # a mirrored order: the rows the other way round
+    first = _grey_at(image, grid[:2, :2].reshape(-1, 2).mean(axis=0))
+    second = _grey_at(image, grid[:2, 1:3].reshape(-1, 2).mean(axis=0))
+    if first < second:
+        grid = grid[::-1, ::-1]  # the half turn
+    return grid.reshape(-1, 2).copy()
+
+
+def _grey_at(image: np.ndarray, point: np.ndarray) -> float:
+    x, y = np.rint(point).astype(int)
+    return float(image[y, x])
 
 
 def calibrate_from_corners(left_corners, right_corners, inner_corners, square_mm: float,

@@ -30,7 +30,8 @@ _HALF_SEGMENT = 4
 _MIN_ROWS = 4
 
 
-def refine_corners(image: np.ndarray, corners: np.ndarray, inner_corners) -> np.ndarray:
+def refine_corners(image: np.ndarray, corners: np.ndarray, inner_corners, *,
+                   return_refined: bool = False):
     """Corners (cols·rows, 2) refined on the edges through them (px).
 
     Parameters
@@ -43,12 +44,16 @@ def refine_corners(image: np.ndarray, corners: np.ndarray, inner_corners) -> np.
         corner's edge directions and spacing.
     inner_corners : (cols, rows)
         Inner-corner counts.
+    return_refined : bool, optional
+        Also return which corners were refined.
 
     Returns
     -------
     ndarray (cols·rows, 2) float64
         The refined corners; a corner whose edges leave the image, or show no contrast,
         keeps its position.
+    ndarray of bool (cols·rows,)
+        Only with `return_refined`: True where the corner was refined.
 
     Examples
     --------
@@ -66,27 +71,24 @@ def refine_corners(image: np.ndarray, corners: np.ndarray, inner_corners) -> np.
     True
     """
     cols, rows = (int(v) for v in np.asarray(inner_corners).ravel())
-    img = np.asarray(image, dtype=np.float64)
     grid = np.asarray(corners, dtype=np.float64).reshape(rows, cols, 2)
+    points = grid.reshape(-1, 2)
     along_rows = _grid_steps(grid, axis=1).reshape(-1, 2)
     along_cols = _grid_steps(grid, axis=0).reshape(-1, 2)
-    refined = grid.reshape(-1, 2).copy()
-    for n, corner in enumerate(grid.reshape(-1, 2)):
-        steps = [step for step in (along_rows[n], along_cols[n]) if np.any(step)]
-        if len(steps) != 2:
-            continue
-        reach = _REACH * min(np.linalg.norm(step) for step in steps)
-        levels = _grey_levels(img, corner, int(np.ceil(reach)))
-        if levels is None:
-            continue
-        lines = [_edge_line(img, corner, step, other, reach, levels)
-                 for step, other in (steps, steps[::-1])]
-        if any(line is None for line in lines):
-            continue
-        crossing = _intersection(*lines)
-        if crossing is not None and np.linalg.norm(crossing - corner) < 1.0:
-            refined[n] = crossing
-    return refined
+    usable = np.any(along_rows, axis=1) & np.any(along_cols, axis=1)
+    # a corner without two steps is left as it is; a stand-in step keeps its arithmetic finite
+    along_rows[~usable], along_cols[~usable] = (1.0, 0.0), (0.0, 1.0)
+    reach = _REACH * np.minimum(np.linalg.norm(along_rows, axis=1),
+                                np.linalg.norm(along_cols, axis=1))
+    image = np.asarray(image)
+    levels, contrast = _grey_levels(image, points, np.ceil(reach).astype(int))
+    first, found_first = _edge_lines(image, points, along_rows, along_cols, reach, levels)
+    second, found_second = _edge_lines(image, points, along_cols, along_rows, reach, levels)
+    crossing, crossed = _intersections(first, second)
+    done = (usable & contrast & found_first & found_second & crossed
+            & (np.linalg.norm(crossing - points, axis=1) < 1.0))
+    refined = np.where(done[:, None], crossing, points)
+    return (refined, done) if return_refined else refined
 
 
 def _grid_steps(grid: np.ndarray, axis: int) -> np.ndarray:
@@ -96,62 +98,119 @@ def _grid_steps(grid: np.ndarray, axis: int) -> np.ndarray:
     return np.gradient(grid, axis=axis)
 
 
-def _grey_levels(img: np.ndarray, corner: np.ndarray, half: int):
-    """Dark and light grey levels around a corner: the medians of the window's pixels
-    below and above the middle grey (the few edge pixels barely move a median); None
-    without contrast."""
-    x, y = np.rint(corner).astype(int)
-    window = img[max(y - half, 0):y + half + 1, max(x - half, 0):x + half + 1]
-    if window.size == 0 or window.max() <= window.min():
-        return None
-    middle = (float(window.min()) + float(window.max())) / 2.0
-    return float(np.median(window[window < middle])), float(np.median(window[window >= middle]))
+def _grey_levels(image: np.ndarray, points: np.ndarray, halves: np.ndarray):
+    """Dark and light grey levels (N, 2) around each corner: the medians of its window's
+    pixels below and above the window's middle grey (the few edge pixels barely move a
+    median); and whether the window shows contrast (N,) (where not, the levels are
+    meaningless).
+
+    The window of a corner reaches `halves` px from its nearest pixel, cut at the image
+    border.
+    """
+    height, width = image.shape
+    centres = np.rint(points).astype(int)
+    offsets = np.arange(-halves.max(), halves.max() + 1)
+    near = np.abs(offsets)[None, :] <= halves[:, None]
+    xs, ys = centres[:, :1] + offsets, centres[:, 1:] + offsets
+    in_x, in_y = near & (xs >= 0) & (xs < width), near & (ys >= 0) & (ys < height)
+    window = in_y[:, :, None] & in_x[:, None, :]
+    values = image[np.clip(ys, 0, height - 1)[:, :, None],
+                   np.clip(xs, 0, width - 1)[:, None, :]].astype(np.float64)
+    values, window = values.reshape(len(points), -1), window.reshape(len(points), -1)
+    lowest = np.where(window, values, np.inf).min(axis=1)
+    highest = np.where(window, values, -np.inf).max(axis=1)
+    contrast = highest > lowest
+    middle = ((lowest + highest) / 2.0)[:, None]
+    dark = _medians(values, window & (values < middle))
+    light = _medians(values, window & (values >= middle))
+    return np.column_stack([dark, light]), contrast
 
 
-def _edge_line(img: np.ndarray, corner: np.ndarray, step: np.ndarray, other: np.ndarray,
-               reach: float, levels):
-    """The edge through `corner` along `step` (the other edge along `other`) as ``(a,
-    alpha, beta)``: coordinate ``a`` (0 for x, 1 for y) is ``alpha + beta`` times the other
-    one; None with too few rows."""
-    direction = step / np.linalg.norm(step)
-    a = 0 if abs(direction[1]) >= abs(direction[0]) else 1  # sum across the edge along a
+def _medians(values: np.ndarray, chosen: np.ndarray) -> np.ndarray:
+    """Median of each row's chosen values (N,), as ``np.median`` takes it (the mean of the
+    two middle ones of an even count); NaN for a row without any."""
+    ordered = np.sort(np.where(chosen, values, np.inf), axis=1)
+    count = chosen.sum(axis=1)
+    rows = np.arange(len(values))
+    low, high = np.maximum(count - 1, 0) // 2, count // 2
+    with np.errstate(invalid="ignore"):
+        return np.where(count > 0, (ordered[rows, low] + ordered[rows, high]) / 2.0, np.nan)
+
+
+def _edge_lines(image: np.ndarray, points: np.ndarray, steps: np.ndarray, others: np.ndarray,
+                reach: np.ndarray, levels: np.ndarray):
+    """The edge through each corner along its step (the other edge along `others`) as
+    ``(a, alpha, beta)`` arrays (N,): coordinate ``a`` (0 for x, 1 for y) is ``alpha +
+    beta`` times the other one; and whether the edge had enough rows (N,).
+
+    Each row (or column) ``scan`` across the edge sums the normalised grey levels of a
+    segment of ``2 * _HALF_SEGMENT`` pixels; rows near the corner, where the segment would
+    come near the other edge, or that leave the image are left out.
+    """
+    height, width = image.shape
+    index = np.arange(len(points))
+    direction = steps / np.linalg.norm(steps, axis=1)[:, None]
+    a = np.where(np.abs(direction[:, 1]) >= np.abs(direction[:, 0]), 0, 1)  # sum along a
     b = 1 - a
-    slope = direction[a] / direction[b]
-    span = reach * abs(direction[b])
-    scans = np.arange(np.ceil(corner[b] - span), np.floor(corner[b] + span) + 1)
-    scans = scans[np.abs(scans - corner[b]) >= _NEAR_PX * abs(direction[b])]
-    centres = corner[a] + (scans - corner[b]) * slope
-    if other[b] != 0:
-        other_centres = corner[a] + (scans - corner[b]) * other[a] / other[b]
-        clear = np.abs(centres - other_centres) > _HALF_SEGMENT + 1.0
-        scans, centres = scans[clear], centres[clear]
+    corner_a, corner_b = points[index, a], points[index, b]
+    slope = direction[index, a] / direction[index, b]
+    span = reach * np.abs(direction[index, b])
+    first, last = np.ceil(corner_b - span), np.floor(corner_b + span)
+    scans = first[:, None] + np.arange(max(int((last - first).max()) + 1, 0))[None, :]
+    rows = ((scans <= last[:, None])
+            & (np.abs(scans - corner_b[:, None]) >= (_NEAR_PX * np.abs(direction[index, b]))
+               [:, None]))
+    centres = corner_a[:, None] + (scans - corner_b[:, None]) * slope[:, None]
+    other_a, other_b = others[index, a], others[index, b]
+    crosses = other_b != 0
+    other_slope = other_a / np.where(crosses, other_b, 1.0)
+    other_centres = corner_a[:, None] + (scans - corner_b[:, None]) * other_slope[:, None]
+    rows &= ~crosses[:, None] | (np.abs(centres - other_centres) > _HALF_SEGMENT + 1.0)
     offsets = np.arange(-_HALF_SEGMENT + 1, _HALF_SEGMENT + 1)
-    across = np.floor(centres)[:, None].astype(int) + offsets[None, :]
-    along = np.broadcast_to(scans[:, None].astype(int), across.shape)
-    size_a, size_b = img.shape[1 - a], img.shape[a]
-    inside = ((across >= 0).all(1) & (across < size_a).all(1) & (along[:, 0] >= 0)
-              & (along[:, 0] < size_b))
-    if inside.sum() < _MIN_ROWS:
-        return None
-    across, along, scans = across[inside], along[inside], scans[inside]
-    values = img[along, across] if a == 0 else img[across, along]
-    dark, light = levels
+    across = np.floor(centres).astype(int)[:, :, None] + offsets
+    along = scans.astype(int)
+    size_a = np.where(a == 0, width, height)[:, None, None]
+    size_b = np.where(a == 0, height, width)[:, None]
+    rows &= ((across >= 0).all(2) & (across < size_a).all(2) & (along >= 0) & (along < size_b))
+    found = rows.sum(axis=1) >= _MIN_ROWS
+    by_x = (a == 0)[:, None, None]
+    xs = np.where(by_x, across, along[:, :, None])
+    ys = np.where(by_x, along[:, :, None], across)
+    values = image[np.clip(ys, 0, height - 1), np.clip(xs, 0, width - 1)].astype(np.float64)
+    dark, light = levels[:, 0, None], levels[:, 1, None]
     # the side of the segment's first pixel decides which level it starts from
-    starts_light = values[:, 0] > values[:, -1]
-    low = np.where(starts_light, light, dark)[:, None]
-    high = np.where(starts_light, dark, light)[:, None]
-    positions = across[:, -1] + 0.5 - ((values - low) / (high - low)).sum(axis=1)
-    design = np.column_stack([np.ones_like(scans), scans])
-    alpha, beta = np.linalg.lstsq(design, positions, rcond=None)[0]
-    return a, float(alpha), float(beta)
+    starts_light = values[:, :, 0] > values[:, :, -1]
+    low = np.where(starts_light, light, dark)[:, :, None]
+    high = np.where(starts_light, dark, light)[:, :, None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        positions = across[:, :, -1] + 0.5 - ((values - low) / (high - low)).sum(axis=2)
+    alpha, beta = _line_fits(scans, positions, rows & found[:, None])
+    return (a, alpha, beta), found
 
 
-def _intersection(first, second):
-    """Where two edge lines of :func:`_edge_line` cross (x, y), or None if parallel."""
-    matrix, rhs = np.zeros((2, 2)), np.zeros(2)
+def _line_fits(x: np.ndarray, y: np.ndarray, used: np.ndarray):
+    """Least-squares lines ``y = alpha + beta x`` through each row's used points (N, S);
+    alpha and beta (N,), NaN for rows with fewer than two distinct x."""
+    count = used.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        x_mean = np.where(used, x, 0.0).sum(axis=1) / count
+        y_mean = np.where(used, y, 0.0).sum(axis=1) / count
+        dx = np.where(used, x - x_mean[:, None], 0.0)
+        dy = np.where(used, y - y_mean[:, None], 0.0)
+        beta = (dx * dy).sum(axis=1) / (dx * dx).sum(axis=1)
+    return y_mean - beta * x_mean, beta
+
+
+def _intersections(first, second):
+    """Where the edge lines of :func:`_edge_lines` cross (N, 2), and whether they do (N,)
+    (not parallel)."""
+    matrix = np.zeros((len(first[0]), 2, 2))
+    rhs = np.zeros((len(first[0]), 2))
+    index = np.arange(len(first[0]))
     for row, (a, alpha, beta) in enumerate((first, second)):
-        matrix[row, a], matrix[row, 1 - a] = 1.0, -beta
-        rhs[row] = alpha
-    if abs(np.linalg.det(matrix)) < 1e-9:
-        return None
-    return np.linalg.solve(matrix, rhs)
+        matrix[index, row, a], matrix[index, row, 1 - a] = 1.0, -beta
+        rhs[:, row] = alpha
+    determinant = matrix[:, 0, 0] * matrix[:, 1, 1] - matrix[:, 0, 1] * matrix[:, 1, 0]
+    crossed = np.abs(determinant) >= 1e-9  # False for NaN too
+    matrix[~crossed], rhs[~crossed] = np.eye(2), 0.0
+    return np.linalg.solve(matrix, rhs[:, :, None])[:, :, 0], crossed
