@@ -20,10 +20,11 @@ shared, and wall time follows how much of the cores the others leave), the CPU s
 worker processes (the measure that the others' load disturbs least), that figure over 2
 cores and per image set beside :data:`CPU_TARGET_MS` (the CPU per image set that two free
 cores turn into the target), the CPU seconds of this process (the capture check and the
-manifest), the seconds per stage in the workers summed over the scenes (wall clock in each
-worker: close to its CPU time unless the machine is overloaded), the largest peak resident
-memory (``VmHWM``) of a worker and the data set's size. CPU time and memory are sampled from
-``/proc`` while the workers run (every 0.2 s; a worker's last 0.2 s can be missed).
+manifest; the sampling's own left out), the seconds per stage in the workers summed over the
+scenes (wall clock in each worker: close to its CPU time unless the machine is overloaded),
+the largest peak resident memory (``VmHWM``) of a worker and the data set's size. CPU time
+and memory are sampled from ``/proc`` while the workers run (every 0.2 s; a worker's last
+0.2 s can be missed).
 
 ``--scenes N`` annotates the first N scenes of such a capture instead (their lightings as in
 the full one, in ``bench_out/paper_scale_capture_<N>``), to try a change quickly: compare the
@@ -41,6 +42,7 @@ import shutil
 import statistics
 import sys
 import threading
+import time
 from pathlib import Path
 
 from transpec3d.io.yamlio import load_yaml, save_yaml
@@ -115,11 +117,12 @@ def _link(source: Path, target: Path) -> None:
 
 class WorkerUsage:
     """Largest ``VmHWM`` (MB) and CPU seconds of every descendant process seen while
-    running, by pid."""
+    running, by pid, and the CPU seconds the sampling took (``own_cpu_seconds``)."""
 
     def __init__(self):
         self.peaks: dict[int, float] = {}
         self.cpu_seconds: dict[int, float] = {}
+        self.own_cpu_seconds = 0.0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._watch, daemon=True)
 
@@ -139,6 +142,7 @@ class WorkerUsage:
                     self.peaks[pid] = max(peak, self.peaks.get(pid, 0.0))
                 if cpu is not None:
                     self.cpu_seconds[pid] = max(cpu, self.cpu_seconds.get(pid, 0.0))
+            self.own_cpu_seconds = time.thread_time()
 
 
 def _cpu_seconds(pid: int) -> float | None:
@@ -201,7 +205,7 @@ def main(argv=None) -> int:
         main_cpu = _own_cpu_seconds()
         with WorkerUsage() as usage:
             result = annotate_capture(capture, rig, dataset, workers=args.workers)
-        main_cpus.append(_own_cpu_seconds() - main_cpu)
+        main_cpus.append(_own_cpu_seconds() - main_cpu - usage.own_cpu_seconds)
         loads.append(os.getloadavg()[0])
         assert len(result.annotated) == len(counts) and not result.skipped, "scenes were kept"
         workers = {int(name.split()[1]) for name in result.placement.tasks_per_worker}
@@ -227,7 +231,8 @@ def main(argv=None) -> int:
     print(f"  per image set {1000 * wall / image_sets:.0f} ms (146 ms at 67d3911)")
     print(f"  CPU of the workers {cpu_total:.0f} s ({cpu_ms:.0f} ms per image set; "
           f"<= {CPU_TARGET_MS:.0f} ms meets the target on 2 free cores), "
-          f"{cpu_total / 2:.0f} s over 2 cores; this process {statistics.median(main_cpus):.1f} s")
+          f"{cpu_total / 2:.0f} s over 2 cores; this process {statistics.median(main_cpus):.1f} s "
+          "(without the sampling)")
     print(f"  peak memory per worker {peak:.0f} MB   (target <= {TARGET_PEAK_MB:.0f} MB)  "
           f"{'ok' if peak <= TARGET_PEAK_MB else 'HIGH'}")
     print(f"  data set {statistics.median(sizes) / 1e9:.2f} GB")

@@ -19,6 +19,9 @@ time plus its bytes at :data:`DISK_MB_S` (100 MB/s, a hard disk or a gigabit net
 compression pays only for the time the bytes it saves would take to move. Each table also
 prints the storage speed below which its smallest file would cost less than the pick
 (break-even). Lossless at every setting: every file is decoded and compared with the pixels.
+Masks are written with ``write_image``'s compressed 8-bit default, which the simulator's camera
+images share: the masks' own pick (no row filter) would save 4 ms per mask but make those
+images 40 % larger, so the default stays.
 Times are CPU seconds (``time.process_time``, medians of RUNS): the machine is shared.
 
 Usage: ``python benchmarks/bench_png.py``.
@@ -173,7 +176,8 @@ def main() -> None:
     print(f"images from {source}; written now: camera images {_named(*UNCOMPRESSED_PNG)}, "
           f"other 8-bit {_written_with(np.uint8)}, 16-bit "
           f"{_written_with(np.uint16)}, io.png16 {png16_now}")
-    now = {"im0_00.png": _named(*UNCOMPRESSED_PNG), "mask0.png": _written_with(np.uint8), "KITTI through OpenCV": _written_with(np.uint16),
+    now = {"im0_00.png": _named(*UNCOMPRESSED_PNG), "mask0.png": _written_with(np.uint8),
+           "KITTI through OpenCV": _written_with(np.uint16),
            "disp0GT.png": png16_now, "disp0GT_kitti.png": png16_now}
     picks, rows = {}, {}
     for name, image in images.items():

@@ -20,11 +20,13 @@ from transpec3d.io.limits import MAX_IMAGE_PIXELS, check_image_size, png_header_
 __all__ = ["read_image", "image_size", "write_image", "png_parameters", "to_grey8", "read_grey"]
 
 #: OpenCV's PNG zlib level, strategy and row filter per sample type (lossless at every
-#: setting), chosen by benchmarks/bench_png.py: run-length matching makes 8-bit images smaller
+#: setting) of :func:`write_image`'s compressed files (masks, labels, the simulator's camera
+#: images), chosen by benchmarks/bench_png.py: run-length matching makes 8-bit images smaller
 #: and faster to encode, 16-bit ones five times larger; the 'Average' filter on every row
 #: instead of libpng's choice per row (its default, which tries all five) takes 37 % less CPU
-#: for rectified images 6 % larger, and 70 % less for masks (``IMWRITE_PNG_ALL_FILTERS`` is
-#: libpng's choice per row, OpenCV's default).
+#: for camera images 6 % larger, and 70 % less for masks (no filter would halve a mask's
+#: 9 ms again, but make camera images 40 % larger; ``IMWRITE_PNG_ALL_FILTERS`` is libpng's
+#: choice per row, OpenCV's default).
 PNG_COMPRESSION = 1
 PNG_STRATEGY = {np.dtype(np.uint8): cv2.IMWRITE_PNG_STRATEGY_RLE,
                 np.dtype(np.uint16): cv2.IMWRITE_PNG_STRATEGY_DEFAULT}
@@ -32,8 +34,8 @@ PNG_FILTER = {np.dtype(np.uint8): cv2.IMWRITE_PNG_FILTER_AVG,
               np.dtype(np.uint16): cv2.IMWRITE_PNG_ALL_FILTERS}
 #: zlib level, strategy and row filter of :func:`write_image`'s ``compress=False``: stored
 #: deflate blocks, rows as they are. Camera images are noise that deflate shrinks by only a
-#: third (1.42 -> 2.19 MB for a rectified 1680 x 1304 image), at ten times the CPU (34 -> 4 ms),
-#: and they decode six times faster; benchmarks/bench_png.py weighs the two.
+#: third (2.20 -> 1.40 MB for a rectified 1680 x 1304 image) at 8x the CPU (4 -> 33 ms), and
+#: uncompressed ones decode 6x faster (3 ms); benchmarks/bench_png.py weighs the two.
 UNCOMPRESSED_PNG = (0, cv2.IMWRITE_PNG_STRATEGY_DEFAULT, cv2.IMWRITE_PNG_FILTER_NONE)
 
 
