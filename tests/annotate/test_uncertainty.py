@@ -14,6 +14,7 @@ from transpec3d.annotate.uncertainty import (
     UncertaintyModel,
     cloud_disparity_slope,
     interpolation_point_bounds,
+    occlusion_edge_bounds,
     sensor1_point_sensitivity,
     sensor1_point_variances,
 )
@@ -87,7 +88,8 @@ def test_a_plane_at_known_depth_has_the_analytic_sensor1_uncertainty():
     # every pixel centre is a raster point: its weight is 1; the plane has no curvature
     expected = SLOPE * sigma * _ray_z()
     np.testing.assert_allclose(u[valid], expected[valid], rtol=1e-6)
-    assert outputs.uncertainty.sources == ("sensor1_noise", "sensor1_outliers", "interpolation")
+    assert outputs.uncertainty.sources == ("sensor1_noise", "sensor1_outliers", "interpolation",
+                                           "occlusion_edge")
     assert np.all(np.isinf(u[~valid]))
 
 
@@ -155,7 +157,7 @@ def test_table_angle_sigma_gives_the_analytic_fixed_pixel_error():
     np.testing.assert_allclose(table[away], expected[away], rtol=1e-6)
     np.testing.assert_allclose(table[inner], expected[inner], atol=0.02 * expected.max())
     assert outputs.uncertainty.sources == ("sensor1_noise", "sensor1_outliers", "interpolation",
-                                           "table_angle")
+                                           "occlusion_edge", "table_angle")
 
 
 def test_calibration_samples_give_the_variance_of_the_fixed_pixel_error():
@@ -200,7 +202,7 @@ def test_a_material_bias_is_carried_by_the_weights_and_its_noise_scaled_by_its_f
     outputs = annotate_scene(_half_pixel_wall_inputs(materials), _wall_rig(section))
     components = outputs.uncertainty
     assert components.sources == ("sensor1_noise", "sensor1_bias", "sensor1_outliers",
-                                  "interpolation")
+                                  "interpolation", "occlusion_edge")
     inner = sc.interior(np.isfinite(outputs.disparity0), 2)
     factor = np.where(materials == TRANSLUCENT, 2.0, 1.0)
     # f B / Z² times the rays' z, nearly constant over a cell (hence the tolerance)
@@ -322,7 +324,7 @@ def test_manifest_and_summary_give_u_and_say_an_older_rig_covers_sensor1_noise_o
     dataset, result = older_rig_dataset
     for entry in read_manifest(dataset).scenes:
         assert entry.uncertainty["sources"] == ["sensor1_noise", "sensor1_outliers",
-                                                "interpolation"]
+                                                "interpolation", "occlusion_edge"]
         assert 0 < entry.uncertainty["median_px"] <= entry.uncertainty["p95_px"]
         assert UNCERTAINTY_FILE in entry.files
         u = read_pfm(scene_dir(dataset, entry.id) / UNCERTAINTY_FILE)
@@ -341,7 +343,7 @@ def test_a_rig_with_uncertainty_lists_its_sources_and_no_such_note(tmp_path):
     result = annotate_capture(capture, rig_path, tmp_path / "dataset", workers=1)
     entry = read_manifest(tmp_path / "dataset").scenes[0]
     assert entry.uncertainty["sources"] == ["sensor1_noise", "sensor1_outliers", "interpolation",
-                                            "table_angle", "calibration"]
+                                            "occlusion_edge", "table_angle", "calibration"]
     assert not any("sensor1 noise only" in note or "no calibration error" in note
                    for note in result.notes)
 
@@ -364,7 +366,13 @@ def test_background_fill_pixels_get_the_fill_uncertainty(tmp_path):
     filled = read_image(folder / "fill0.png") == 255
     u = read_pfm(folder / UNCERTAINTY_FILE)
     assert filled.sum() > 100
-    assert np.all(u[filled] >= FILL_UNCERTAINTY_PX) and np.all(u[~filled & np.isfinite(u)] < 0.5)
+    assert np.all(u[filled] >= FILL_UNCERTAINTY_PX)
+    # sensor1's pixels are good to far below the fill's, but beside a nearer surface, where
+    # they may show either (occlusion_edge)
+    sensor1 = ~filled & np.isfinite(u)
+    beside_edge = occlusion_edge_bounds(read_pfm(folder / "disp0GT.pfm"), 3.0) > 0
+    assert np.all(u[sensor1 & ~beside_edge] < 0.5)
+    assert np.mean(beside_edge[sensor1]) < 0.1
 
 
 def _raw_pfm(path):
@@ -376,3 +384,18 @@ def _raw_pfm(path):
     width, height = (int(v) for v in data.split(b"\n")[1].split())
     pixels = np.frombuffer(data[header_end:], dtype="<f4").reshape(height, width)
     return pixels[::-1]
+
+
+def test_occlusion_edge_bounds_the_far_pixels_beside_a_nearer_surface():
+    """A near plateau (d = 30) over a far tilted plane (d = 5 + 0.2 x): the far pixels within
+    two steps of the plateau get the jump, those farther and the plateau itself nothing."""
+    x = np.arange(20.0)
+    disparity = np.tile(5.0 + 0.2 * x, (12, 1))
+    disparity[4:8, 8:12] = 30.0
+    bound = occlusion_edge_bounds(disparity, 1.8)  # ceil: two steps
+    assert np.all(bound[4:8, 8:12] == 0)  # the near surface
+    # the far pixel just left of the plateau: 30 - d(7) + the slope's step back (0.2)
+    assert bound[5, 7] == pytest.approx(30.0 - disparity[5, 7] - 0.2)
+    assert bound[5, 6] > 20 and bound[5, 12] > 20 and bound[2, 9] > 20
+    assert bound[5, 5] == 0 and bound[5, 14] == 0 and bound[1, 9] == 0
+    assert bound[10, 2] == 0  # a plane on its own is no edge, however tilted
