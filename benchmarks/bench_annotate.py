@@ -5,8 +5,9 @@ The capture is simulated once (``transpec3d.pipeline.simulate``, seed 0, scale 1
 folder is the rig file (annotation speed does not depend on where the rig came from).
 Prints, as medians over the runs:
 
-- a full annotation into an empty data set, every core (target <= 120 s), with the CPU
-  seconds per stage summed over the scenes;
+- a full annotation into an empty data set, every core (target <= 120 s), with the
+  seconds per stage summed over the scenes (wall clock in the workers: their CPU time unless
+  the machine is overloaded);
 - resuming the finished data set (target <= 5 s).
 
 With ``--accuracy`` it also calibrates the rig from the capture's calibration scans
@@ -124,8 +125,9 @@ def main(argv=None) -> int:
             print(f"  against the default contents, {what} ({statistics.median(theirs):.2f} s):"
                   f" {ratio:.2f}x   (target <= {IMAGES_RATIO_TARGET})  {verdict}")
     names = [name for name in stages[0] if name != "wall"]
-    print("  CPU seconds per stage (summed over scenes, median over runs): " + ", ".join(
-        f"{name} {statistics.median(s.get(name, 0.0) for s in stages):.1f}" for name in names))
+    print("  wall seconds per stage in the workers (summed over scenes, median over runs): "
+          + ", ".join(f"{name} {statistics.median(s.get(name, 0.0) for s in stages):.1f}"
+                      for name in names))
     ok = all(median[name] <= TARGETS_S[name] for name in median)
     if args.accuracy:
         ok &= accuracy(capture, dataset)
