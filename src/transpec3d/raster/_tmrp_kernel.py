@@ -508,31 +508,17 @@ def _rasterise_band(
                     continue
             first_y = max(first_y, band_top)
             last_y = min(last_y, band_bottom - 1)
-            if ordinary:
-                # A convex cell: its triangles lie in the quadrilateral, so only the
-                # pixels of a row inside it (with a margin) can be candidates. Where each
-                # side bounds row first_y, and by how much that moves per row.
-                py = float(first_y)
-                low_0, high_0, low_step_0, high_step_0 = _side_bounds(
-                    x0, y0, x1, y1, orientation, py)
-                low_1, high_1, low_step_1, high_step_1 = _side_bounds(
-                    x1, y1, x3, y3, orientation, py)
-                low_2, high_2, low_step_2, high_step_2 = _side_bounds(
-                    x3, y3, x2, y2, orientation, py)
-                low_3, high_3, low_step_3, high_step_3 = _side_bounds(
-                    x2, y2, x0, y0, orientation, py)
             # Pixel by pixel, each tested against the triangles in the reference's order.
             for py_int in range(first_y, last_y + 1):
                 py = float(py_int)
                 row = (py_int - band_top) * width
                 row_first_x, row_last_x = first_x, last_x
                 if ordinary:
-                    low = max(float(first_x), low_0, low_1, low_2, low_3)
-                    high = min(float(last_x), high_0, high_1, high_2, high_3)
-                    low_0, low_1 = low_0 + low_step_0, low_1 + low_step_1
-                    low_2, low_3 = low_2 + low_step_2, low_3 + low_step_3
-                    high_0, high_1 = high_0 + high_step_0, high_1 + high_step_1
-                    high_2, high_3 = high_2 + high_step_2, high_3 + high_step_3
+                    # A convex cell: its triangles lie in the quadrilateral, so only the
+                    # pixels of a row inside it (with a margin) can be candidates.
+                    low, high = _row_span(py, x0, y0, x1, y1, x2, y2, x3, y3, orientation)
+                    low = max(float(first_x), low)
+                    high = min(float(last_x), high)
                     if low > high + 2.0 * _BOX_MARGIN:
                         continue
                     row_first_x = max(first_x, math.ceil(low - _BOX_MARGIN))
@@ -854,26 +840,56 @@ def _twice_area(x0, y0, x1, y1, x2, y2):
     return (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
 
 
-@njit(cache=True, inline="always")
-def _side_bounds(ax, ay, bx, by, orientation, py):
-    """Bounds on x of row `py` from the inner side of a convex polygon's side a → b.
+@intrinsic
+def _row_span(typingctx, py, x0, y0, x1, y1, x2, y2, x3, y3, orientation):
+    """Bounds ``(low, high)`` on x of row `py` inside a convex cell (corner slots 0-3).
 
-    `orientation` is the sign of the polygon's twice area; inside,
-    ``orientation * cross(b - a, p - a) >= 0``. Returns ``(low, high, low_step,
-    high_step)``: the side bounds x from below by `low` or from above by `high` (the other
-    is infinite), and those move by the steps from one row to the next. A nearly
-    horizontal side bounds nothing (its crossing is ill-conditioned), so the bounds are a
-    superset either way; rounding, also of the steps' sums, stays far below
-    ``_BOX_MARGIN`` in the image.
+    `orientation` is the sign of the cell's twice area. Each side a → b of the
+    quadrilateral TL, TR, BR, BL bounds x from below or from above (inside,
+    ``orientation * cross(b - a, p - a) >= 0``) where it crosses the row; `low` is the
+    largest bound from below (-inf: none), `high` the smallest from above (inf). A nearly
+    horizontal side (within ``_FLAT_SIDE``) bounds nothing, as its crossing is
+    ill-conditioned, so the span is a superset either way; rounding stays far below
+    ``_BOX_MARGIN``. The four sides are the lanes of vectors; the compiler keeps what
+    does not depend on `py` out of the loop over a cell's rows.
     """
-    dy = by - ay
-    if abs(dy) <= _FLAT_SIDE:
-        return -np.inf, np.inf, 0.0, 0.0
-    slope = (bx - ax) / dy
-    crossing = ax + slope * (py - ay)
-    if orientation * dy > 0.0:
-        return -np.inf, crossing, 0.0, slope
-    return crossing, np.inf, slope, 0.0
+    signature = types.UniTuple(types.float64, 2)(*([types.float64] * 10))
+
+    def codegen(context, builder, signature, args):
+        py, x0, y0, x1, y1, x2, y2, x3, y3, orientation = args
+        xs, ys = (x0, x1, x2, x3), (y0, y1, y2, y3)
+        starts, ends = (0, 1, 3, 2), (1, 3, 2, 0)
+
+        def quad(lanes):
+            return _vector(builder, _QUAD, lanes)
+
+        ax, ay = quad([xs[k] for k in starts]), quad([ys[k] for k in starts])
+        dx = builder.fsub(quad([xs[k] for k in ends]), ax)
+        dy = builder.fsub(quad([ys[k] for k in ends]), ay)
+        crossing = builder.fadd(ax, builder.fmul(builder.fdiv(dx, dy),
+                                                 builder.fsub(quad([py] * 4), ay)))
+        absolute = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(_QUAD, [_QUAD]), "llvm.fabs.v4f64")
+        flat = builder.fcmp_ordered("<=", builder.call(absolute, [dy]),
+                                    quad([ir.Constant(_F64, _FLAT_SIDE)] * 4))
+        from_above = builder.fcmp_ordered(">", builder.fmul(quad([orientation] * 4), dy),
+                                          quad([ir.Constant(_F64, 0.0)] * 4))
+        lows = _lanes(builder, builder.select(
+            builder.or_(flat, from_above), quad([ir.Constant(_F64, -math.inf)] * 4), crossing))
+        highs = _lanes(builder, builder.select(
+            builder.or_(flat, builder.not_(from_above)),
+            quad([ir.Constant(_F64, math.inf)] * 4), crossing))
+
+        def extreme(relation, values):
+            best = values[0]
+            for value in values[1:]:
+                best = builder.select(builder.fcmp_ordered(relation, value, best), value, best)
+            return best
+
+        return context.make_tuple(builder, signature.return_type,
+                                  [extreme(">", lows), extreme("<", highs)])
+
+    return signature, codegen
 
 
 @njit(cache=True)
