@@ -875,25 +875,29 @@ def _calibration_variance(points_gt, slope, rig, table_angle_deg, samples) -> np
     each sample's chain and raw cameras, rectified with the nominal rig."""
     calib = rig.sensor2
     nominal_raw = (calib.K1, calib.D1, calib.K2, calib.D2, calib.R, calib.T)
-    reference = _seen_through(nominal_raw, rig.at_table_angle(table_angle_deg).T_gt_to_s,
-                              points_gt, calib)
-    errors = np.stack([_fixed_pixel_errors(
-        _seen_through(sample.sensor2_raw, sample.T_gt_to_s(table_angle_deg), points_gt, calib),
-        reference, slope) for sample in samples])
+    chains = [(nominal_raw, rig.at_table_angle(table_angle_deg).T_gt_to_s)]
+    chains += [(sample.sensor2_raw, sample.T_gt_to_s(table_angle_deg)) for sample in samples]
+    reference, *seen = _seen_through(chains, points_gt, calib)
+    errors = np.stack([_fixed_pixel_errors(view, reference, slope) for view in seen])
     return np.nan_to_num(errors.var(axis=0), nan=0.0)
 
 
-def _seen_through(raw_cameras, T_gt_to_s, points_gt, calib):
-    """``(x, y, d)`` in the nominal rectified images of the points imaged by raw cameras
-    ``(K1, D1, K2, D2, R, T)`` posed by `T_gt_to_s`."""
-    K1, D1, K2, D2, R, T = (np.asarray(value, dtype=float) for value in raw_cameras)
-    points_s = apply_transform(T_gt_to_s, points_gt)
-    raw_left, _ = cv2.projectPoints(points_s, np.zeros(3), np.zeros(3), K1, D1)
-    raw_right, _ = cv2.projectPoints(points_s @ R.T + T.reshape(3), np.zeros(3), np.zeros(3),
-                                     K2, D2)
-    left = _rectified(raw_left, calib.K1, calib.D1, calib.R1, calib.P1)
-    right = _rectified(raw_right, calib.K2, calib.D2, calib.R2, calib.P2)
-    return left[:, 0], left[:, 1], left[:, 0] - right[:, 0]
+def _seen_through(chains, points_gt, calib) -> list:
+    """Per chain ``(raw_cameras, T_gt_to_s)`` (raw cameras ``(K1, D1, K2, D2, R, T)``), the
+    points' ``(x, y, d)`` in the nominal rectified images; the rectification of all chains'
+    raw pixels is one call per camera (the nominal rectification is the same for all)."""
+    raw_left, raw_right = [], []
+    for raw_cameras, T_gt_to_s in chains:
+        K1, D1, K2, D2, R, T = (np.asarray(value, dtype=float) for value in raw_cameras)
+        points_s = apply_transform(T_gt_to_s, points_gt)
+        raw_left.append(cv2.projectPoints(points_s, np.zeros(3), np.zeros(3), K1, D1)[0])
+        raw_right.append(cv2.projectPoints(points_s @ R.T + T.reshape(3), np.zeros(3),
+                                           np.zeros(3), K2, D2)[0])
+    left = _rectified(np.concatenate(raw_left), calib.K1, calib.D1, calib.R1, calib.P1)
+    right = _rectified(np.concatenate(raw_right), calib.K2, calib.D2, calib.R2, calib.P2)
+    return [(one_left[:, 0], one_left[:, 1], one_left[:, 0] - one_right[:, 0])
+            for one_left, one_right in zip(np.split(left, len(chains)),
+                                           np.split(right, len(chains)), strict=True)]
 
 
 def _rectified(raw, K, D, R, P) -> np.ndarray:
