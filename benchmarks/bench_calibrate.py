@@ -1,21 +1,45 @@
-"""Speed of the calibration fits on the sizes of a real capture.
+"""Speed of ``transpec3d calibrate`` (issue 18 target 2) and of the calibration fits.
 
-Prints the median of several runs for: a RANSAC sphere fit on a 20 000-point ball cap with
+``calibrate`` runs as a user runs it, a ``transpec3d calibrate CAPTURE -o rig.yaml`` process
+(start-up, capture check, corner search and specimen fits on the process pool, stereo
+calibration, bootstrap, rig file), on the demo's capture (``transpec3d demo``'s settings:
+half-size images) and on a full-resolution one (the 20 × 6 capture bench_annotate shares),
+both simulated once into ``bench_out/`` and reused. It prints the median wall time of
+``--runs`` runs beside the target and the issue's "today" figure, the CPU seconds of the
+process and of its pool's workers (sampled from ``/proc`` every 0.2 s: the measure the
+others' load disturbs least; a worker's last 0.2 s can be missed) and the load average.
+
+Then the median of several runs for: a RANSAC sphere fit on a 20 000-point ball cap with
 1 % outliers; segmenting a 0.37 Mpx sensor1-sized cloud (background plane, base plate and
 four hemispheres) into its spheres; and the turning axis through 18 ball centres.
 """
 
 from __future__ import annotations
 
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
 import numpy as np
 
 from transpec3d.geometry.fit import fit_sphere
 from transpec3d.geometry.segment import segment_spheres
+from transpec3d.pipeline.demo import DemoParams
 from transpec3d.rig.axis import turning_axis
 
+from _captures import OUT, ensure_capture
 from _timing import median_seconds
+from bench_paper_scale import WorkerUsage
 
 RUNS = 5
+#: (name, target s, issue 18's "today" figure)
+CAPTURES = {"demo": (8.0, "18.5-21.7 s (make demo's stage timing)"),
+            "full": (20.0, "219 s under heavy load")}
 
 
 def ball_cap(rng, centre, radius, count):
@@ -44,7 +68,39 @@ def specimen_cloud(rng):
     return points + rng.normal(0.0, 0.02, points.shape) * [0, 0, 1]
 
 
-def main() -> None:
+def capture_of(name: str) -> Path:
+    if name == "demo":
+        demo = DemoParams()
+        return ensure_capture(OUT / "calibrate_demo_capture", demo.scenes, demo.lightings,
+                              scale=demo.scale, seed=demo.seed)
+    return ensure_capture(OUT / "annotate_capture", 20, 6)
+
+
+def timed_calibrate(capture: Path) -> tuple[float, float]:
+    """Wall seconds of one ``transpec3d calibrate`` process, and the CPU seconds of it and
+    its descendants (the fork server and the pool's workers) sampled from ``/proc``."""
+    with tempfile.TemporaryDirectory() as folder, WorkerUsage() as usage:
+        start = time.perf_counter()
+        subprocess.run([str(Path(sys.executable).with_name("transpec3d")), "calibrate",
+                        str(capture), "-o", str(Path(folder) / "rig.yaml"), "--quiet"],
+                       check=True, stdout=subprocess.DEVNULL)
+        wall = time.perf_counter() - start
+    return wall, sum(usage.cpu_seconds.values())
+
+
+def bench_capture(name: str, runs: int) -> None:
+    capture = capture_of(name)
+    target, today = CAPTURES[name]
+    walls, cpus = zip(*(timed_calibrate(capture) for _ in range(runs)))
+    wall = statistics.median(walls)
+    print(f"calibrate, {name} capture: {wall:6.1f} s wall (median of {runs}: "
+          f"{', '.join(f'{w:.1f}' for w in walls)}), {statistics.median(cpus):.1f} CPU s "
+          "(process and workers); "
+          f"target <= {target:.0f} s {'met' if wall <= target else 'MISSED'}; "
+          f"issue 18 today {today}; load average {os.getloadavg()[0]:.1f}", flush=True)
+
+
+def bench_fits() -> None:
     rng = np.random.default_rng(0)
     cap = ball_cap(rng, np.array([0.0, 0.0, 500.0]), 15.0, 20000)
     sphere_ms = 1000 * median_seconds(lambda: fit_sphere(cap, ransac_threshold=0.1), RUNS)
@@ -56,6 +112,19 @@ def main() -> None:
     centres = np.column_stack([50 * np.cos(angles), 50 * np.sin(angles), np.zeros(18)])
     axis_ms = 1000 * median_seconds(lambda: turning_axis(centres), RUNS)
     print(f"turning axis, 18 centres:               {axis_ms:8.1f} ms")
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=3, help="calibrate runs per capture")
+    parser.add_argument("--captures", nargs="*", choices=sorted(CAPTURES),
+                        default=sorted(CAPTURES), help="which captures (default both)")
+    parser.add_argument("--no-fits", action="store_true", help="skip the fit timings")
+    args = parser.parse_args(argv)
+    for name in args.captures:
+        bench_capture(name, args.runs)
+    if not args.no_fits:
+        bench_fits()
 
 
 if __name__ == "__main__":

@@ -6,7 +6,11 @@ import cv2
 import numpy as np
 import pytest
 
-from transpec3d.pipeline._stereo_calibration import _detect_pairs, calibrate_from_capture
+from transpec3d.pipeline._stereo_calibration import (
+    PairSearch,
+    calibrate_from_capture,
+    detect_pairs,
+)
 from transpec3d.errors import InputError, TranspecError
 from transpec3d.geometry.transform import make_transform, rotation_angle
 from transpec3d.io.image import read_grey, write_image
@@ -369,8 +373,9 @@ def test_parallel_corner_detection_equals_the_sequential_one(capture, board, tmp
     expected[-1] = [None, None]  # the right image is not searched without the left
     for order in (pairs, pairs[::-1]):
         calls = []
-        found = _detect_pairs(order, size, board.inner_corners, DETECTION_FLAGS,
-                              lambda *call: calls.append(call))
+        searches = [PairSearch(name, left, right, size, board.inner_corners, DETECTION_FLAGS)
+                    for name, left, right in order]
+        found = detect_pairs(searches, lambda *call: calls.append(call), workers=2)
         wanted = expected if order is pairs else expected[::-1]
         for got, want in zip(found, wanted, strict=True):
             for got_side, want_side in zip(got, want, strict=True):

@@ -1,6 +1,11 @@
 """Sensor2's stereo calibration from a capture: the given ``calibration/sensor2.yaml``, or
 the checkerboard pairs, searched in parallel and calibrated (docs/design.md §4.8, §6.1).
 
+:func:`checkerboard_setup` checks the configuration and lists one picklable
+:class:`PairSearch` per pair; :meth:`CheckerboardSetup.calibrate` calibrates from what they
+found. :func:`calibrate_from_capture` runs both, the searches on the local process pool;
+``calibrate`` runs the searches on its pool beside the specimen fits.
+
 The capture's files are read by :mod:`transpec3d.capture.stereo_scans`; the calibration
 works on arrays (:mod:`transpec3d.stereo.calibrate`).
 """
@@ -8,8 +13,7 @@ works on arrays (:mod:`transpec3d.stereo.calibrate`).
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor, as_completed
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -80,6 +84,16 @@ def calibrate_from_capture(capture_dir: str | os.PathLike, config: dict | None,
         a pair without partner, images of different sizes, a board never found, or fewer
         than 3 usable views.
     """
+    given, setup = checkerboard_setup(capture_dir, config)
+    if setup is None:
+        return given
+    return setup.calibrate(detect_pairs(setup.searches, progress), progress)
+
+
+def checkerboard_setup(capture_dir: str | os.PathLike, config: dict | None):
+    """``(calibration, None)`` from a given ``calibration/sensor2.yaml``, else ``(None,
+    setup)``: the :class:`CheckerboardSetup` of the checkerboard pairs (arguments and errors
+    as :func:`calibrate_from_capture`'s, but for those of the search and calibration)."""
     capture_dir = Path(capture_dir)
     config = {} if config is None else config
     config_path = capture_dir / CAPTURE_FILE
@@ -87,12 +101,8 @@ def calibrate_from_capture(capture_dir: str | os.PathLike, config: dict | None,
         raise InputError(config_path, "stereo_calibration: expected a mapping")
     given = capture_dir / CALIBRATION_DIR / SENSOR2_CALIBRATION
     if given.exists():
-        return calibration_from_given_file(given, config, config_path)
-    return _from_checkerboards(capture_dir / CALIBRATION_DIR / STEREO_DIR, config, config_path,
-                               progress)
-
-
-def _from_checkerboards(folder: Path, config: dict, config_path: Path, progress=None):
+        return calibration_from_given_file(given, config, config_path), None
+    folder = capture_dir / CALIBRATION_DIR / STEREO_DIR
     pairs = image_pairs(folder)
     pattern = require(config, "pattern", dict, config_path, where="stereo_calibration")
     inner = require(pattern, "inner_corners", (2,), config_path,
@@ -104,78 +114,134 @@ def _from_checkerboards(folder: Path, config: dict, config_path: Path, progress=
     inner = (int(inner[0]), int(inner[1]))
     options = rectify_options(config, config_path)
     flags = DETECTION_FLAGS | (cv2.CALIB_CB_MARKER if config.get("marker") else 0)
-
     size = common_size(pairs)
-    names, lefts, rights, undetected = [], [], [], []
-    for (name, _, _), (found_left, found_right) in zip(
-            pairs, _detect_pairs(pairs, size, inner, flags, progress)):
-        if found_left is None or found_right is None:
-            undetected.append(name)
-            continue
-        names.append(name)
-        lefts.append(found_left)
-        rights.append(found_right)
-    if progress is not None:
-        progress("stereo calibration", len(pairs), len(pairs))
-
-    advice = (f"check stereo_calibration.pattern.inner_corners {list(inner)} in capture.yaml "
-              "(inner corners, not squares) and that the whole board with its white margin "
-              "is visible in both images")
-    if not names:
-        raise InputError(folder, f"checkerboard never found in any of the {len(pairs)} pairs; "
-                         + advice)
-    if len(names) < MIN_VIEWS:
-        raise InputError(folder, f"the board is found in both images of only {len(names)} "
-                         f"pair(s) ({', '.join(names)}); at least {MIN_VIEWS} are needed: add "
-                         f"pairs with the board in varied poses, or {advice}")
-    try:
-        fit = calibrate_from_corners(
-            lefts, rights, inner, square, size,
-            calibrate_flags=config_int(config, "calibrate_flags", 0, config_path),
-            reject_factor=config_number(config, "reject_factor", 3.0, config_path))
-    except TranspecError as error:
-        raise InputError(folder, f"{error}; add better checkerboard pairs") from None
-    try:
-        calib = rectify_calibration(fit.K1, fit.D1, fit.K2, fit.D2, fit.R, fit.T, size,
-                                    options["rect_size"], flags=options["flags"],
-                                    alpha=options["alpha"])
-    except TranspecError as error:
-        raise InputError(config_path, f"stereo_calibration: {error}") from None
-    views = tuple(ViewError(name, float(rms[0]), float(rms[1]), bool(ok))
-                  for name, rms, ok in zip(names, fit.view_rms, fit.used))
-    report = stereo_report("checkerboard", calib, views, tuple(undetected), fit.rms)
-    return calib, replace(report, board=fit.board)
+    searches = tuple(PairSearch(name, left, right, size, inner, flags)
+                     for name, left, right in pairs)
+    return None, CheckerboardSetup(folder, config, config_path, searches, square, options)
 
 
-def _detect_pairs(pairs, size, inner, flags, progress) -> list:
-    """(left, right) corners or None per pair, in the order of `pairs`.
+@dataclass(frozen=True)
+class PairSearch:
+    """The corner search of one checkerboard pair (picklable, for a worker process).
 
-    The pairs are read and searched on a thread pool (OpenCV releases the GIL), one pair per
-    task with OpenCV's own threads off meanwhile: they barely speed up
-    ``cv2.findChessboardCornersSB`` and would only compete with the pool. `progress` is
-    called once per pair as it finishes, `done` counting the pairs finished before it. An
-    unreadable image raises after all pairs, the first one in `pairs` order, so the message
-    does not depend on timing.
+    Calling it returns the corners (cols·rows, 2) in the left and in the right image, each
+    None where the board was not found; the right image is not searched without the left.
+    An unreadable image raises InputError.
     """
-    opencv_threads = cv2.getNumThreads()
+
+    name: str
+    left: Path
+    right: Path
+    size: tuple[int, int]
+    inner_corners: tuple[int, int]
+    flags: int
+
+    def __call__(self) -> tuple:
+        found_left = self._search(self.left)
+        return found_left, (None if found_left is None else self._search(self.right))
+
+    def _search(self, path: Path):
+        image = read_grey(path, expected_size=self.size)
+        return detect_corners(image, self.inner_corners, flags=self.flags)
+
+
+@dataclass(frozen=True)
+class CheckerboardSetup:
+    """What :func:`checkerboard_setup` read: the pairs' searches and the calibration's
+    settings."""
+
+    folder: Path
+    config: dict
+    config_path: Path
+    searches: tuple[PairSearch, ...]
+    square_mm: float
+    options: dict
+
+    def calibrate(self, found: list, progress=None) -> tuple[StereoCalibration, StereoReport]:
+        """Calibrate from the searches' results, ``(left, right)`` per pair in their order."""
+        config, config_path, folder = self.config, self.config_path, self.folder
+        inner, size = self.searches[0].inner_corners, self.searches[0].size
+        names, lefts, rights, undetected = [], [], [], []
+        for search, (found_left, found_right) in zip(self.searches, found, strict=True):
+            if found_left is None or found_right is None:
+                undetected.append(search.name)
+                continue
+            names.append(search.name)
+            lefts.append(found_left)
+            rights.append(found_right)
+        if progress is not None:
+            progress("stereo calibration", len(found), len(found))
+
+        advice = (f"check stereo_calibration.pattern.inner_corners {list(inner)} in capture.yaml "
+                  "(inner corners, not squares) and that the whole board with its white margin "
+                  "is visible in both images")
+        if not names:
+            raise InputError(folder, "checkerboard never found in any of the "
+                             f"{len(found)} pairs; " + advice)
+        if len(names) < MIN_VIEWS:
+            raise InputError(folder, f"the board is found in both images of only {len(names)} "
+                             f"pair(s) ({', '.join(names)}); at least {MIN_VIEWS} are needed: "
+                             f"add pairs with the board in varied poses, or {advice}")
+        try:
+            fit = calibrate_from_corners(
+                lefts, rights, inner, self.square_mm, size,
+                calibrate_flags=config_int(config, "calibrate_flags", 0, config_path),
+                reject_factor=config_number(config, "reject_factor", 3.0, config_path))
+        except TranspecError as error:
+            raise InputError(folder, f"{error}; add better checkerboard pairs") from None
+        options = self.options
+        try:
+            calib = rectify_calibration(fit.K1, fit.D1, fit.K2, fit.D2, fit.R, fit.T, size,
+                                        options["rect_size"], flags=options["flags"],
+                                        alpha=options["alpha"])
+        except TranspecError as error:
+            raise InputError(config_path, f"stereo_calibration: {error}") from None
+        views = tuple(ViewError(name, float(rms[0]), float(rms[1]), bool(ok))
+                      for name, rms, ok in zip(names, fit.view_rms, fit.used))
+        report = stereo_report("checkerboard", calib, views, tuple(undetected), fit.rms)
+        return calib, replace(report, board=fit.board)
+
+
+def detect_pairs(searches, progress=None, workers: int | None = None) -> list:
+    """(left, right) corners or None per pair, in the order of `searches`.
+
+    The pairs are searched on the local process pool (:func:`~transpec3d.pipeline._pool.
+    run_tasks`, `workers` processes, default one per core), one pair per task. `progress`
+    is called once per pair as it finishes, `done` counting the pairs finished before it.
+    An unreadable image raises after all pairs, the first one in `searches` order, so the
+    message does not depend on timing.
+    """
+    from transpec3d.pipeline._pool import run_tasks, worker_count
+
+    outcomes = {}
+    jobs = [(search.name, search) for search in searches]
+    for done, (name, outcome) in enumerate(run_tasks(
+            run_job, jobs, worker_count(workers),
+            preload="transpec3d.pipeline._stereo_calibration")):
+        outcomes[name] = outcome
+        if progress is not None:
+            progress(f"checkerboard corners {name}", done, len(searches))
+    return [value_or_raise(outcomes[search.name]) for search in searches]
+
+
+def run_job(job: tuple) -> tuple:
+    """``(key, outcome)`` of a ``(key, callable)`` job run in a worker process: the outcome
+    is ``("done", value)``, or ``("failed", path, problem)`` of an InputError, as plain
+    values that cross processes (InputError itself does not unpickle); OpenCV on one thread
+    meanwhile (one job per core already)."""
+    key, work = job
+    threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:
-        with ThreadPoolExecutor(max_workers=min(len(pairs), os.cpu_count() or 1)) as pool:
-            futures = [pool.submit(_pair_corners, left, right, size, inner, flags)
-                       for _, left, right in pairs]
-            names = {future: name for future, (name, _, _) in zip(futures, pairs)}
-            for done, future in enumerate(as_completed(futures)):
-                if progress is not None:
-                    progress(f"checkerboard corners {names[future]}", done, len(pairs))
+        return key, ("done", work())
+    except InputError as error:
+        return key, ("failed", error.path, error.problem)
     finally:
-        cv2.setNumThreads(opencv_threads)
-    return [future.result() for future in futures]
+        cv2.setNumThreads(threads)
 
 
-def _pair_corners(left_path: Path, right_path: Path, size, inner, flags):
-    """Corners in both images of a pair; the right image is not searched without the left."""
-    found_left = detect_corners(read_grey(left_path, expected_size=size), inner, flags=flags)
-    if found_left is None:
-        return None, None
-    return found_left, detect_corners(read_grey(right_path, expected_size=size), inner,
-                                      flags=flags)
+def value_or_raise(outcome: tuple):
+    """The value of a :func:`run_job` outcome, or its InputError raised."""
+    if outcome[0] == "failed":
+        raise InputError(*outcome[1:])
+    return outcome[1]

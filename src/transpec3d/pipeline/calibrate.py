@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from contextlib import closing
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -64,6 +65,11 @@ from transpec3d.geometry.frame import PAIR_NAMES
 from transpec3d.geometry.transform import invert_transform
 from transpec3d.io.outdir import check_output_file, output_errors
 from transpec3d.io.yamlio import require
+from transpec3d.pipeline._stereo_calibration import (
+    checkerboard_setup,
+    run_job,
+    value_or_raise,
+)
 from transpec3d.pipeline.check import refuse_unsound_capture
 from transpec3d.rig import characterise
 from transpec3d.rig.angle import prism_faces, rotary_angle_deg, signed_angle_about
@@ -216,31 +222,36 @@ def calibrate_capture(capture_dir: str | os.PathLike, *,
     threshold = settings.fit_threshold_mm
 
     say("sensor2 stereo calibration")
-    from transpec3d.pipeline._stereo_calibration import calibrate_from_capture
-    stereo, stereo_report = calibrate_from_capture(root, settings.stereo_calibration,
-                                                   progress=steps.pairs)
-
-    say("wcs from sensor1's hemisphere scan")
+    stereo_given, setup = checkerboard_setup(root, settings.stereo_calibration)
     nominal = require(specimens, "hemisphere_centres_mm", (4, 3), capture_path, where="specimens")
     hemisphere = require(specimens, "hemisphere_diameter_mm", float, capture_path,
                          where="specimens")
-    wcs_gt, points_gt = _fit_wcs_file(calibration / WCS_DIR / "sensor1.ply", nominal, hemisphere,
-                                      threshold)
+    ball = require(specimens, "ball_diameter_mm", float, capture_path, where="specimens")
+    ball_paths = _ball_scans(calibration / AXIS_DIR)
+    bar_setting = _sphere_bar_setting(specimens, capture_path) if bar_paths else None
+    fits = _specimen_fits(calibration, nominal, hemisphere, threshold, ball, ball_paths,
+                          bar_paths, bar_setting)
+    (stereo, stereo_report), fitted = _run_in_parallel(setup, stereo_given, fits, steps.pairs)
+
+    say("wcs from sensor1's hemisphere scan")
+    wcs_gt, points_gt = value_or_raise(fitted["wcs sensor1"])
     T_wcs_to_gt = wcs_gt.T_spec_to_sensor  # the specimen at table angle 0 defines the wcs
 
     say("turning axis from the ball scans")
-    ball = require(specimens, "ball_diameter_mm", float, capture_path, where="specimens")
-    axis_fit, balls = _fit_axis(calibration / AXIS_DIR, ball, threshold)
+    balls = [value_or_raise(fitted[f"ball {index}"]) for index in range(len(ball_paths))]
+    axis_fit = turning_axis(np.array([b.centre for b in balls]))
     T_gt_to_wcs = invert_transform(T_wcs_to_gt)  # the rig is being built: no Rig yet
     axis_point, axis_direction = axis_fit.transformed(T_gt_to_wcs)
     axis_angles = _axis_angle_check(axis_fit, balls, table, capture_path)
 
     say("rotary angle from the prism scans")
-    faces, prism_scans = _prism_faces(calibration / ANGLE_DIR, threshold)
+    faces, prism_scans = value_or_raise(fitted["prism"])
     delta_alpha = rotary_angle_deg(faces[0].normal, faces[1].normal, axis_fit.direction)
     steps_per_degree = _steps_per_degree(table, delta_alpha, capture_path)
 
-    bars = _fit_sphere_bars(bar_paths, specimens, capture_path, threshold, say)
+    if bar_paths:
+        say(f"sensor2 scale from {len(bar_paths)} sphere-bar scans")
+    bars = [value_or_raise(fitted[f"bar {index}"]) for index in range(len(bar_paths))]
     decision = decide_scale([bar.scale for bar in bars], settings.scale_policy) \
         if bars else None
     scale_factor = decision.factor if bars else 1.0
@@ -248,8 +259,10 @@ def calibrate_capture(capture_dir: str | os.PathLike, *,
     say("wcs from sensor2's hemisphere scan")
     specimen_angle = (require(table, "specimen_angle_deg", float, capture_path, where="table")
                       if "specimen_angle_deg" in table else delta_alpha)
-    wcs_s, points_s = _fit_wcs_file(calibration / WCS_DIR / "sensor2.ply", nominal, hemisphere,
-                                    threshold, scale=scale_factor)
+    # fitted beside the others at scale 1, the usual case; fitted again if a factor applies
+    wcs_s, points_s = (value_or_raise(fitted["wcs sensor2"]) if scale_factor == 1.0 else
+                       _fit_wcs_file(calibration / WCS_DIR / "sensor2.ply", nominal, hemisphere,
+                                     threshold, scale=scale_factor))
     T_wcs_to_s = T_wcs_to_s_from_specimen(wcs_s.T_spec_to_sensor, axis_point, axis_direction,
                                           specimen_angle)
 
@@ -308,19 +321,20 @@ def _fit_wcs_file(path: Path, nominal, diameter, threshold,
         raise InputError(path, str(error)) from None
 
 
-def _fit_axis(folder: Path, diameter: float, threshold: float):
+def _ball_scans(folder: Path) -> list[Path]:
     paths = numbered_scans(folder, SPHERE_SCAN)
     if len(paths) < MIN_AXIS_SCANS:
         raise InputError(folder, f"found {len(paths)} ball scans sphere_NN.ply, need at least "
                                  f"{MIN_AXIS_SCANS} (the paper uses 18, one per 20° of table turn)")
-    balls = []
-    for index, path in enumerate(paths):
-        try:
-            balls.append(ball_fit(read_scan(path, "a ball scan"), diameter,
-                                  fit_threshold=threshold, seed=index))
-        except TranspecError as error:
-            raise InputError(path, f"{error}; check specimens.ball_diameter_mm") from None
-    return turning_axis(np.array([b.centre for b in balls])), balls
+    return paths
+
+
+def _fit_ball(path: Path, diameter: float, threshold: float, index: int):
+    try:
+        return ball_fit(read_scan(path, "a ball scan"), diameter, fit_threshold=threshold,
+                        seed=index)
+    except TranspecError as error:
+        raise InputError(path, f"{error}; check specimens.ball_diameter_mm") from None
 
 
 def _axis_angle_check(axis_fit: AxisFit, balls, table: dict, path: Path):
@@ -355,21 +369,79 @@ def _prism_faces(folder: Path, threshold: float):
         raise InputError(folder, str(error)) from None
 
 
-def _fit_sphere_bars(paths: list[Path], specimens: dict, capture_path: Path, threshold, say):
-    if not paths:
-        return []
-    say(f"sensor2 scale from {len(paths)} sphere-bar scans")
+def _sphere_bar_setting(specimens: dict, capture_path: Path) -> tuple:
+    """``(distance_mm, diameters_mm)`` of ``specimens.sphere_bar``."""
     bar = require(specimens, "sphere_bar", dict, capture_path, where="specimens")
     distance = require(bar, "distance_mm", float, capture_path, where="specimens.sphere_bar")
     diameters = require(bar, "diameters_mm", (2,), capture_path, where="specimens.sphere_bar")
-    fits: list[SphereBarFit] = []
-    for index, path in enumerate(paths):
-        try:
-            fits.append(fit_sphere_bar(read_scan(path, "a sphere-bar scan"), distance,
-                                       diameters, fit_threshold=threshold, seed=index))
-        except TranspecError as error:
-            raise InputError(path, f"{error}; check specimens.sphere_bar") from None
+    return distance, diameters
+
+
+def _fit_bar(path: Path, distance: float, diameters, threshold: float,
+             index: int) -> SphereBarFit:
+    try:
+        return fit_sphere_bar(read_scan(path, "a sphere-bar scan"), distance, diameters,
+                              fit_threshold=threshold, seed=index)
+    except TranspecError as error:
+        raise InputError(path, f"{error}; check specimens.sphere_bar") from None
+
+
+# --- the parallel part ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _Fit:
+    """One specimen scan's fit for a worker process: ``function(*args)``."""
+
+    function: Callable
+    args: tuple
+
+    def __call__(self):
+        return self.function(*self.args)
+
+
+def _specimen_fits(calibration: Path, nominal, hemisphere, threshold, ball, ball_paths,
+                   bar_paths, bar_setting) -> list[tuple[str, _Fit]]:
+    """The scans' fits as ``(key, fit)`` jobs, the largest clouds first (they take longest,
+    and the pool ends sooner when the small ones come last)."""
+    wcs = calibration / WCS_DIR
+    fits = [("wcs sensor2", _Fit(_fit_wcs_file, (wcs / "sensor2.ply", nominal, hemisphere,
+                                                 threshold)))]
+    fits += [(f"bar {index}", _Fit(_fit_bar, (path, *bar_setting, threshold, index)))
+             for index, path in enumerate(bar_paths)]
+    fits += [("wcs sensor1", _Fit(_fit_wcs_file, (wcs / "sensor1.ply", nominal, hemisphere,
+                                                  threshold))),
+             ("prism", _Fit(_prism_faces, (calibration / ANGLE_DIR, threshold)))]
+    fits += [(f"ball {index}", _Fit(_fit_ball, (path, ball, threshold, index)))
+             for index, path in enumerate(ball_paths)]
     return fits
+
+
+def _run_in_parallel(setup, stereo_given, fits: list, progress) -> tuple:
+    """The stereo calibration, and the `fits`' outcomes by key.
+
+    The checkerboard pairs' corner searches go first on the local process pool, then the
+    scans' fits; once the last pair is in, this process calibrates sensor2 from them while
+    the workers go on with the fits. A fit's InputError is its outcome (raised by the
+    caller, in the order of the steps); the stereo calibration's is raised at once, as
+    before any fit.
+    """
+    from transpec3d.pipeline._pool import run_tasks, worker_count
+
+    searches = () if setup is None else setup.searches
+    jobs = [(f"pair {search.name}", search) for search in searches] + fits
+    stereo, outcomes, pairs_done = stereo_given, {}, 0
+    with closing(run_tasks(run_job, jobs, worker_count(None),
+                           preload="transpec3d.pipeline.calibrate")) as finished:
+        for key, outcome in finished:
+            outcomes[key] = outcome
+            if key.startswith("pair "):
+                progress(f"checkerboard corners {key.removeprefix('pair ')}", pairs_done,
+                         len(searches))
+                pairs_done += 1
+            if stereo is None and pairs_done == len(searches):
+                stereo = setup.calibrate([value_or_raise(outcomes[f"pair {search.name}"])
+                                          for search in searches], progress)
+    return stereo, outcomes
 
 
 # --- uncertainty -------------------------------------------------------------------------------

@@ -8,10 +8,12 @@ Corners come from ``cv2.findChessboardCornersSB`` (boards with the three-circle 
 found too), refined on the straight edges through them
 (:func:`transpec3d.stereo.corners.refine_corners`); the classic
 ``cv2.findChessboardCorners``, some 50 times faster, is tried first and
-``findChessboardCornersSB`` searches only where it fails (:func:`detect_corners`). Each camera is calibrated alone for a
-start (``cv2.calibrateCamera``), then both jointly with ``cv2.stereoCalibrateExtended``, which also
-gives every view's reprojection RMS. Views whose RMS exceeds ``reject_factor`` × the median
-(and ``reject_floor_px``) are dropped and the pair is calibrated again without them.
+``findChessboardCornersSB`` searches only where it fails (:func:`detect_corners`).
+Each camera is calibrated alone for a start (``cv2.calibrateCamera``), then both jointly
+with ``cv2.stereoCalibrateExtended``, which also gives every view's reprojection RMS. Views
+whose RMS exceeds ``reject_factor`` × the median (and ``reject_floor_px``) are dropped and
+the pair is calibrated again without them; these rounds use short screening fits, and the
+views they keep get one full fit (:func:`calibrate_from_corners`).
 
 The board frame is the one of :mod:`transpec3d.sim.board_views`: origin at the centre of
 the inner-corner grid, corner ``(i, j)`` at ``((i - (cols - 1) / 2) s, (j - (rows - 1) / 2)
@@ -35,6 +37,10 @@ DETECTION_FLAGS = cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
 QUICK_FLAGS = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_FAST_CHECK
 MIN_VIEWS = 3
 _CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
+#: The rejection rounds' fits stop after 10 iterations (a fifteenth of a full fit's time):
+#: their view RMS were within 1e-4 px of the full fit's on a clean capture, and a bad view
+#: stood out as clearly (7x the median view RMS instead of 8x).
+_SCREENING_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 10, 1e-12)
 
 
 @dataclass(frozen=True)
@@ -269,22 +275,35 @@ def calibrate_from_corners(left_corners, right_corners, inner_corners, square_mm
     size = tuple(int(v) for v in image_size)
     used = np.ones(len(lefts), dtype=bool)
     view_rms = np.zeros((len(lefts), 2))
-    for round_ in range(max_rounds + 1):
+    # The rounds choose the views with short screening fits; the views they keep are then
+    # fitted in full, from the same start, so the result is the one full fits in every round
+    # would give where the screening picks the same views. Should the full fit still find a
+    # bad view, the rounds go on with full fits.
+    screening, round_, starts = True, 0, None
+    while True:
         chosen = np.flatnonzero(used)
+        if starts is None:
+            starts = _mono_starts(objects, [lefts[k] for k in chosen],
+                                  [rights[k] for k in chosen], size, int(calibrate_flags))
         fit = _stereo_calibrate(objects, [lefts[k] for k in chosen], [rights[k] for k in chosen],
-                                size, int(calibrate_flags))
+                                size, int(calibrate_flags), starts,
+                                _SCREENING_CRITERIA if screening else _CRITERIA)
         rms, K1, D1, K2, D2, R, T, per_view = fit
         view_rms[chosen] = per_view
         combined = np.sqrt((per_view**2).mean(axis=1))
         limit = max(reject_factor * float(np.median(combined)), reject_floor_px)
         bad = combined > limit
         if not bad.any() or round_ == max_rounds:
-            break
+            if not screening:
+                break
+            screening = False
+            continue
         if chosen.size - bad.sum() < MIN_VIEWS:
             raise TranspecError(
                 f"only {chosen.size - bad.sum()} views fit within {limit:.3g} px; at least "
                 f"{MIN_VIEWS} are needed (view RMS: {np.round(combined, 3).tolist()})")
         used[chosen[bad]] = False
+        round_, starts = round_ + 1, None
     board = BoardViews(objects.astype(float), np.array([lefts[k][:, 0] for k in chosen], float),
                        np.array([rights[k][:, 0] for k in chosen], float), size,
                        int(calibrate_flags))
@@ -292,17 +311,23 @@ def calibrate_from_corners(left_corners, right_corners, inner_corners, square_mm
                      view_rms=view_rms, used=used, rms=float(rms), board=board)
 
 
-def _stereo_calibrate(objects, lefts, rights, size, extra_flags):
-    """Mono calibrations as a start, then the joint stereo fit with per-view errors."""
+def _mono_starts(objects, lefts, rights, size, extra_flags) -> tuple:
+    """``(K1, D1, K2, D2)`` of each camera calibrated alone: the stereo fit's start."""
     starts = []
     for corners in (lefts, rights):
         _, K, D, _, _ = cv2.calibrateCamera([objects] * len(corners), corners, size, None, None,
                                             flags=extra_flags, criteria=_CRITERIA)
         starts.extend([K, D])
-    K1, D1, K2, D2 = starts
+    return tuple(starts)
+
+
+def _stereo_calibrate(objects, lefts, rights, size, extra_flags, starts, criteria):
+    """The joint stereo fit from `starts` (:func:`_mono_starts`, not changed), with per-view
+    errors."""
+    K1, D1, K2, D2 = (start.copy() for start in starts)
     result = cv2.stereoCalibrateExtended(
         [objects] * len(lefts), lefts, rights, K1, D1, K2, D2, size, None, None,
-        flags=cv2.CALIB_USE_INTRINSIC_GUESS | extra_flags, criteria=_CRITERIA)
+        flags=cv2.CALIB_USE_INTRINSIC_GUESS | extra_flags, criteria=criteria)
     rms, K1, D1, K2, D2, R, T = result[:7]
     per_view = result[-1].reshape(-1, 2)
     return rms, K1, D1, K2, D2, R, T, per_view
