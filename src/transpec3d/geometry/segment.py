@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components as _graph_components
 from scipy.spatial import cKDTree
 
@@ -25,6 +25,9 @@ from transpec3d.errors import TranspecError
 from transpec3d.geometry.fit import PlaneFit, SphereFit, fit_plane, fit_sphere
 
 _LINK_SPACINGS = 4.0
+#: Above this share of points outside the largest group of near pairs, connected_components
+#: searches all pairs at once (the two-stage search then costs more than it saves).
+_MOST_OUTSIDE = 0.1
 _MAX_SPHERES_PER_COMPONENT = 4
 _FLAT_RMS_FRACTION = 0.3
 
@@ -143,14 +146,34 @@ def connected_components(points: np.ndarray, link_distance: float | None = None)
     tree = cKDTree(points)
     if link_distance is None:
         link_distance = _LINK_SPACINGS * typical_spacing(points, tree)
-    pairs = tree.query_pairs(link_distance, output_type="ndarray")
-    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])),
-                       shape=(len(points), len(points)))
-    _, labels = _graph_components(graph, directed=False)
+    # The pairs within half the link distance (a quarter as many) already join most points of
+    # a large surface; a pair within the link distance that they leave out joins two points
+    # of the largest group they form, which changes nothing, or has a point outside it: only
+    # those points' neighbours are searched. The components are those of all pairs within
+    # the distance. Where many points are outside it, all pairs are searched.
+    near = tree.query_pairs(link_distance / 2.0, output_type="ndarray")
+    labels = _labels(len(points), near[:, 0], near[:, 1])
+    outside = np.flatnonzero(labels != np.argmax(np.bincount(labels)))
+    if len(outside) > _MOST_OUTSIDE * len(points):
+        pairs = tree.query_pairs(link_distance, output_type="ndarray")
+        labels = _labels(len(points), pairs[:, 0], pairs[:, 1])
+    elif len(outside):
+        far = cKDTree(points[outside]).sparse_distance_matrix(tree, link_distance,
+                                                              output_type="ndarray")
+        labels = _labels(len(points), np.concatenate([near[:, 0], outside[far["i"]]]),
+                         np.concatenate([near[:, 1], far["j"]]))
     sizes = np.bincount(labels)
     rank = np.empty_like(sizes)
     rank[np.argsort(-sizes, kind="stable")] = np.arange(len(sizes))
     return rank[labels]
+
+
+def _labels(count: int, first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Component label (count,) of each point of the graph of edges ``first[k]-second[k]``,
+    numbered in the order of each component's first point."""
+    graph = csr_matrix((np.ones(len(first), dtype=np.float64), (first, second)),
+                       shape=(count, count))
+    return _graph_components(graph, directed=False)[1]
 
 
 def typical_spacing(points: np.ndarray, tree: cKDTree | None = None) -> float:
