@@ -216,12 +216,6 @@ def cut_edges(grid, positions, v, tolerance, first_row, end_row, cut):
                         continued = True
                 cut[direction, y, x] = not continued
 
-@njit(cache=True, inline="always")
-def _edge_sign(px, py, ax, ay, bx, by):
-    # Literally the reference's orientation expression for (p, a, b), pivot b: the same
-    # roundings give the same decision for pixels exactly on an edge.
-    return (px - bx) * (ay - by) - (ax - bx) * (py - by)
-
 
 @njit(cache=True, inline="always")
 def _clamped_span(low, high, size):
@@ -686,8 +680,11 @@ def _cell_edges(typingctx, px, py, x0, y0, x1, y1, x2, y2, x3, y3):
 
     ``f[k]`` is the edge slot k → k+1, ``g[k]`` slot k+2 → k (indices mod 4), each with
     the pivot the reference uses; triangle t of a full cell has the edges f[t], f[t+1]
-    and g[t]. Each is :func:`_edge_sign`, rounded alike, the four f and the four g in
-    the lanes of two vectors. Returns ``(f0, f1, f2, f3, g0, g1, g2, g3)``.
+    and g[t]. Each is literally the reference's orientation expression for (p, a, b),
+    pivot b, ``(px - bx) * (ay - by) - (ax - bx) * (py - by)``: the same roundings give
+    the same decision for pixels exactly on an edge. The four f and the four g are the
+    lanes of two vectors, each rounded as the scalar expression. Returns ``(f0, f1, f2,
+    f3, g0, g1, g2, g3)``.
     """
     signature = types.UniTuple(types.float64, 8)(*([types.float64] * 10))
 
@@ -699,7 +696,6 @@ def _cell_edges(typingctx, px, py, x0, y0, x1, y1, x2, y2, x3, y3):
             return _vector(builder, _QUAD, lanes)
 
         def edge_signs(a_slots, b_slots):
-            # (px - bx) * (ay - by) - (ax - bx) * (py - by), lane by lane
             bx = quad([xs[k] for k in b_slots])
             by = quad([ys[k] for k in b_slots])
             return builder.fsub(
