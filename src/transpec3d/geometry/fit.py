@@ -108,11 +108,14 @@ def _plane_candidates(samples: np.ndarray, points: np.ndarray):
 
 
 def _plane_lstsq(points: np.ndarray):
+    """The plane's normal: the scatter matrix's eigenvector of the smallest eigenvalue (the
+    squared singular values of the centred points, whose SVD takes 10x longer)."""
     centroid = points.mean(axis=0)
-    _, singular, vt = np.linalg.svd(points - centroid, full_matrices=False)
-    if singular[1] <= 1e-12 * max(singular[0], 1e-300):
+    centred = points - centroid
+    squared, vectors = np.linalg.eigh(centred.T @ centred)
+    if squared[1] <= 1e-24 * max(squared[2], 1e-300):
         return None
-    return vt[2], centroid
+    return vectors[:, 0], centroid
 
 
 def _plane_distances(model, points: np.ndarray) -> np.ndarray:

@@ -168,7 +168,9 @@ def detect_corners(image: np.ndarray, inner_corners, *,
     tries: its corners, put in ``findChessboardCornersSB``'s order (the first square light),
     are refined twice (their start is 0.2-0.3 px off, SB's a few hundredths; the second
     pass starts where SB's refinement ends), and kept only if every corner was refined; they
-    then agree with the refined SB corners to within 0.01 px. Otherwise
+    then agree with the refined SB corners to within 0.01 px on the demo's half-size and on
+    full-size images (0.008 and 0.004 px on the simulator's; smaller images, fewer rows per
+    edge, come to 0.01), as close to the true corners. Otherwise
     ``findChessboardCornersSB`` searches as before.
 
     Parameters
