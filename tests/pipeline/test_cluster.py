@@ -92,6 +92,29 @@ def test_a_worker_killed_mid_scene_loses_nothing(reference, tmp_path, monkeypatc
     assert _tree(dataset) == pool_tree
 
 
+def _kernel_threads(_job) -> tuple:
+    """The threads numba's parallel loops, TMRP and OpenCV would use on the calling thread."""
+    import cv2
+    import numba
+
+    from transpec3d.raster.tmrp import _thread_count
+
+    return numba.get_num_threads(), _thread_count(), cv2.getNumThreads()
+
+
+def test_a_dask_tasks_kernels_run_on_its_one_thread():
+    """Dask's convention (a worker's threads are its cores); in this process, all cores."""
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import us
+    try:
+        on_dask = list(_pool.run_tasks(_kernel_threads, [0, 1], 1, preload="builtins",
+                                       scheduler="dask-local:1"))
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    assert on_dask == [(1, 1, 1)] * 2
+    cores = len(os.sched_getaffinity(0))
+    assert _kernel_threads(None) == (cores, cores, cores)
+
+
 def _free_port() -> int:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
@@ -272,6 +295,41 @@ def test_evaluate_on_a_dask_local_cluster_scores_as_the_local_run(dataset, tmp_p
     del local_tree["results.json"], dask_tree["results.json"]
     assert dask_tree == local_tree  # results.csv and the previews of the first 12 scenes
     assert len([name for name in dask_tree if name.endswith("_disp.png")]) == 12
+
+
+def test_evaluate_loses_nothing_when_a_worker_dies_mid_scene(dataset, tmp_path, monkeypatch):
+    """The worker scoring scene_003 leaves a half-written preview and dies (SIGKILL); Dask
+    scores the scene again elsewhere, its preview is written again and counted once."""
+    from transpec3d.pipeline.evaluate import EvaluateParams, evaluate_dataset
+
+    marker = tmp_path / "died"
+    on_worker = _dask._on_worker
+
+    def dying_once(task, job):
+        _, entry, _ = job
+        if entry.id == "scene_003" and not marker.exists():
+            marker.write_text(str(os.getpid()))
+            (task.previews / f"{entry.id}_{entry.lightings[0]:02d}_disp.png").write_bytes(
+                b"\x89PNG")
+            os.kill(os.getpid(), signal.SIGKILL)
+        return on_worker(task, job)
+
+    params = EvaluateParams(method="bm")
+    evaluate_dataset(dataset, params, out=tmp_path / "local")
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import us
+    monkeypatch.setattr(_dask, "_on_worker", dying_once)
+    try:
+        dask = evaluate_dataset(dataset, params, out=tmp_path / "dask",
+                                scheduler="dask-local:2")
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    assert marker.exists() and int(marker.read_text()) != os.getpid()
+    assert sum(dask["placement"].tasks_per_worker.values()) == 14
+    assert _untimed(tmp_path / "dask" / "results.json") == _untimed(
+        tmp_path / "local" / "results.json")
+    local_tree, dask_tree = _tree(tmp_path / "local"), _tree(tmp_path / "dask")
+    del local_tree["results.json"], dask_tree["results.json"]
+    assert dask_tree == local_tree
 
 
 def test_export_on_a_dask_local_cluster_writes_the_local_export(dataset, tmp_path):

@@ -20,6 +20,11 @@ each import both (about 2.5 s of CPU per worker); they run one task at a time on
 they keep this process's environment; and Dask's statistical profiler (a stack sample every
 10 ms) is off and its monitors poll less often, which together halve the CPU the cluster
 itself uses between tasks.
+
+On any cluster a task's kernels (numba's parallel loops, TMRP, OpenCV) run on the one thread
+Dask gives the task, as Dask's convention has it (a worker's threads are its cores; its
+nanny sets ``OMP_NUM_THREADS=1`` for the same reason): N single-threaded workers use N cores,
+not N times every core. The results do not depend on the kernels' thread count.
 """
 
 from __future__ import annotations
@@ -37,8 +42,8 @@ _LOCAL_PREFIX = "dask-local:"
 ALLOWED_FAILURES = 3
 #: The configuration of a ``dask-local`` cluster (see the module's docstring). The workers
 #: get this process's environment, as the pool's do: Dask's default MALLOC_TRIM_THRESHOLD_
-#: (large NumPy arrays mapped and unmapped again each time) and OMP_NUM_THREADS=1 (one thread
-#: for the prange kernels) slow annotate.
+#: (large NumPy arrays mapped and unmapped again each time) slows annotate, and the kernels'
+#: threads are set per task (:func:`_kernels_on_one_thread`).
 LOCAL_CLUSTER_CONFIG = {
     "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
     "distributed.nanny.pre-spawn-environ": {},
@@ -171,10 +176,20 @@ def _preload_fork_server(module: str | None) -> None:
 
 
 def _on_worker(task: Callable, job) -> tuple:
-    """``(this Dask worker's address, task(job))``."""
+    """``(this Dask worker's address, task(job))``, the task's kernels on its own thread."""
     import distributed
 
+    _kernels_on_one_thread()
     return distributed.get_worker().address, task(job)
+
+
+def _kernels_on_one_thread() -> None:
+    """Run the kernels of the task on the calling thread only (see the module's docstring)."""
+    import cv2
+    import numba
+
+    numba.set_num_threads(1)  # this thread's parallel loops; TMRP's thread count follows it
+    cv2.setNumThreads(1)  # for the whole worker, whose every thread runs a task of its own
 
 
 def _dashboard(client) -> str | None:
