@@ -1,9 +1,15 @@
 """``annotate --scheduler``: the overhead of Dask against the local pool, and the scaling.
 
-A 40-scene capture is simulated once (seed 0, ``--lightings`` and ``--scale`` below) into
-``bench_out/cluster_capture``, its true rig is the rig file. Each run annotates it, into an
-empty data set every time, these ways, interleaved so that a change in the machine's load
-hits all alike:
+The workload is the issue's 40 scenes as a data set is made of them: full resolution and 7
+lightings per scene (the paper's captures average 7), 280 image sets. The earlier default, 2
+lightings at half size (80 small image sets, 8.2 s with the pool on a quiet 2-core
+machine), measured mostly the fixed costs a run pays once (a LocalCluster of 2 took 3.8 s
+to start there) rather than the work a cluster is for. The capture, ``bench_out/cluster_capture_x<scale>``,
+is made of hard links to the 10 scenes of 8 lightings that bench_paper_scale simulates once
+(seed 0, imperfect rig, ``bench_out/paper_scale_sources``; at another ``--scale`` its own
+sources), scene ``i`` a copy of source ``i mod 10`` under its own id, cut to ``--lightings``;
+its true rig is the rig file. Each run annotates it, into an empty data set every time,
+these ways, interleaved so that a change in the machine's load hits all alike:
 
 - the local pool of 2 workers;
 - ``dask-local:2`` (a ``distributed.LocalCluster`` of 2 worker processes, its start-up and
@@ -16,13 +22,17 @@ hits all alike:
 Each way is timed in wall-clock seconds and in CPU seconds (user + system of this process
 and of every process below it, polled: the workers, the fork server, the cluster), and the
 load average is read before each run. Prints the medians, the ratios Dask / pool (target
-<= 1.10), the speed-ups from 1 to 2 workers (target >= 1.7; on a 2-core machine each
-worker's TMRP also runs on 2 threads, so one worker already uses part of the second core)
-and checks that the Dask data sets are byte for byte the pool's. On a loaded machine the
-wall-clock ratios mostly measure the other processes; the CPU seconds much less so.
+<= 1.10), the speed-ups from 1 to 2 workers (target >= 1.7) and checks that the Dask data
+sets are byte for byte the pool's. A Dask task's kernels run on its one thread (Dask's
+convention: a worker's threads are its cores), so ``dask-local:1`` uses one core and its
+1 -> 2 speed-up is the workers' scaling. The pool's one worker runs TMRP, numba's and
+OpenCV's loops on every core (its ``--workers 1`` means one process, not one core) and
+already uses part of the second: its speed-up is bounded by 2 cores over the cores one worker
+keeps busy. On a loaded machine the wall-clock ratios mostly measure the other processes; the
+CPU seconds much less so.
 
-Usage: ``python benchmarks/bench_cluster.py [--runs 3] [--scenes 40] [--lightings 2]
-[--scale 0.5]``.
+Usage: ``python benchmarks/bench_cluster.py [--runs 3] [--scenes 40] [--lightings 7]
+[--scale 1]``.
 """
 
 from __future__ import annotations
@@ -39,10 +49,12 @@ from pathlib import Path
 
 import psutil  # a dependency of Dask's distributed
 
+from transpec3d.dataset.layout import sha256_file
 from transpec3d.pipeline import _dask
 from transpec3d.pipeline.annotate import annotate_capture
 
 from _captures import OUT, ensure_capture
+from bench_paper_scale import SOURCE_LIGHTINGS, SOURCE_SCENES, ensure_copied_capture
 
 TARGETS = {"dask_over_pool": 1.10, "speed_up_1_to_2": 1.7}
 #: Seconds between two polls of the processes' CPU times (a worker's last ones are lost).
@@ -50,27 +62,39 @@ POLL_S = 0.1
 
 
 def tree(root: Path) -> dict:
-    """Every file below `root` with its bytes."""
-    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
+    """Every file below `root` with its SHA-256 (a data set at full size is gigabytes)."""
+    return {str(p.relative_to(root)): sha256_file(p) for p in sorted(root.rglob("*"))
             if p.is_file()}
+
+
+def ensure_bench_capture(scenes: int, lightings: int, scale: float) -> Path:
+    """The capture of `scenes` scenes of `lightings` lightings at `scale`, linked to
+    :data:`~bench_paper_scale.SOURCE_SCENES` simulated ones (see the module docstring)."""
+    # at full size the sources are bench_paper_scale's: the same scenes, simulated once
+    sources = OUT / ("paper_scale_sources" if scale == 1 else f"cluster_sources_x{scale:g}")
+    ensure_capture(sources, SOURCE_SCENES, SOURCE_LIGHTINGS, scale=scale)
+    return ensure_copied_capture(sources, OUT / f"cluster_capture_x{scale:g}",
+                                 [lightings] * scenes)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--scenes", type=int, default=40)
-    parser.add_argument("--lightings", type=int, default=2)
-    parser.add_argument("--scale", type=float, default=0.5)
+    parser.add_argument("--lightings", type=int, default=7,
+                        choices=range(1, SOURCE_LIGHTINGS + 1))
+    parser.add_argument("--scale", type=float, default=1.0)
     args = parser.parse_args(argv)
-    capture = ensure_capture(OUT / "cluster_capture", args.scenes, args.lightings, scale=args.scale)
+    capture = ensure_bench_capture(args.scenes, args.lightings, args.scale)
     rig = capture / "truth" / "rig.yaml"
     with running_cluster() as (address, startup):
         timings = time_ways(capture, rig, args.runs, {
             "pool of 2": {"workers": 2}, "dask-local:2": {"scheduler": "dask-local:2"},
             "tcp, running": {"scheduler": address}, "1 worker": {"workers": 1},
             "dask-local:1": {"scheduler": "dask-local:1"}})
-    identical = all(tree(OUT / "cluster_dataset_pool_of_2") == tree(OUT / f"cluster_dataset_{n}")
-                    for n in ("dask_local_2", "tcp_running"))
+    pool_tree = tree(OUT / "cluster_dataset_pool_of_2")
+    identical = all(pool_tree == tree(OUT / f"cluster_dataset_{name}")
+                    for name in ("dask_local_2", "tcp_running", "dask_local_1"))
     wall = {way: statistics.median(t["wall"] for t in runs) for way, runs in timings.items()}
     cpu = {way: statistics.median(t["cpu"] for t in runs) for way, runs in timings.items()}
     loads = [t["load"] for runs in timings.values() for t in runs]
@@ -131,18 +155,24 @@ def time_ways(capture: Path, rig: Path, runs: int, ways: dict) -> dict:
 @contextlib.contextmanager
 def cpu_seconds():
     """Yield a function giving the CPU seconds (user + system) that this process and the
-    processes below it (those alive before included) spent inside the block."""
+    processes below it (those alive before included) spent inside the block, less what the
+    polls cost (listing the children reads every process's /proc entry: about 5 ms a poll
+    on the shared machine, 5 % of a core, which would count a slow run's wall time again)."""
     me = psutil.Process()
     seen: dict = {}
+    polling = [0.0]
 
     def poll() -> None:
+        start = time.thread_time()
         for process in [me, *me.children(recursive=True)]:
             with contextlib.suppress(psutil.Error):
                 times = process.cpu_times()
                 seen[process.pid, process.create_time()] = times.user + times.system
+        polling[0] += time.thread_time() - start
 
     poll()
     before = dict(seen)
+    polling[0] = 0.0
     stop = threading.Event()
 
     def keep_polling() -> None:
@@ -158,7 +188,8 @@ def cpu_seconds():
         stop.set()
         poller.join()
         poll()
-        total.append(sum(value - before.get(key, 0.0) for key, value in seen.items()))
+        total.append(sum(value - before.get(key, 0.0) for key, value in seen.items())
+                     - polling[0])
 
 
 if __name__ == "__main__":
