@@ -35,6 +35,13 @@ replicates) gives ``rig.uncertainty``: sample rigs, and sensor1's noise along it
 its hemisphere fits' residuals (:func:`transpec3d.rig.bootstrap.sensor1_noise_mm`).
 The capture's ``background`` and ``measuring_volume_wcs`` keys are not used here: the
 specimen segmentation removes planes itself and the scans need no crop.
+
+The steps' independent parts run on the local process pool
+(:func:`transpec3d.pipeline._pool.run_tasks`, one worker per core): the checkerboard pairs'
+corner searches first, then every scan's fit (sensor2's hemisphere scan at scale 1, the
+sphere bars, sensor1's hemisphere scan, the prism, the balls); sensor2 is calibrated here
+once the last pair is in, while the workers fit. The steps then take their fits in the
+order above, so an input error is the one the sequential order would meet first.
 """
 
 from __future__ import annotations
