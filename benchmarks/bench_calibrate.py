@@ -5,9 +5,10 @@
 calibration, bootstrap, rig file), on the demo's capture (``transpec3d demo``'s settings:
 half-size images) and on a full-resolution one (the 20 × 6 capture bench_annotate shares),
 both simulated once into ``bench_out/`` and reused. It prints the median wall time of
-``--runs`` runs beside the target and the issue's "today" figure, the CPU seconds of the
-process and of its pool's workers (sampled from ``/proc`` every 0.2 s: the measure the
-others' load disturbs least; a worker's last 0.2 s can be missed) and the load average.
+``--runs`` runs beside the target and the issue's "today" figure (exit status 1 if one is
+missed), the CPU seconds of the process and of its pool's workers (sampled from ``/proc``
+every 0.2 s: the measure the others' load disturbs least; a worker's last 0.2 s can be
+missed) and the load average.
 
 Then the median of several runs for: a RANSAC sphere fit on a 20 000-point ball cap with
 1 % outliers; segmenting a 0.37 Mpx sensor1-sized cloud (background plane, base plate and
@@ -88,7 +89,8 @@ def timed_calibrate(capture: Path) -> tuple[float, float]:
     return wall, sum(usage.cpu_seconds.values())
 
 
-def bench_capture(name: str, runs: int) -> None:
+def bench_capture(name: str, runs: int) -> bool:
+    """Print one capture's figures; whether its target was met."""
     capture = capture_of(name)
     target, today = CAPTURES[name]
     walls, cpus = zip(*(timed_calibrate(capture) for _ in range(runs)))
@@ -98,6 +100,7 @@ def bench_capture(name: str, runs: int) -> None:
           "(process and workers); "
           f"target <= {target:.0f} s {'met' if wall <= target else 'MISSED'}; "
           f"issue 18 today {today}; load average {os.getloadavg()[0]:.1f}", flush=True)
+    return wall <= target
 
 
 def bench_fits() -> None:
@@ -114,18 +117,19 @@ def bench_fits() -> None:
     print(f"turning axis, 18 centres:               {axis_ms:8.1f} ms")
 
 
-def main(argv=None) -> None:
+def main(argv=None) -> int:
+    """Exit status 1 when a capture misses its target (``make bench`` names the script)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3, help="calibrate runs per capture")
     parser.add_argument("--captures", nargs="*", choices=sorted(CAPTURES),
                         default=sorted(CAPTURES), help="which captures (default both)")
     parser.add_argument("--no-fits", action="store_true", help="skip the fit timings")
     args = parser.parse_args(argv)
-    for name in args.captures:
-        bench_capture(name, args.runs)
+    met = [bench_capture(name, args.runs) for name in args.captures]
     if not args.no_fits:
         bench_fits()
+    return 0 if all(met) else 1
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
