@@ -19,7 +19,7 @@ ALIASES = {("annotate", "--max-jump"): "--max-value-jump",
 
 
 def options_of(command_name: str) -> dict[str, click.Option]:
-    return {name: parameter for parameter in cli.commands[command_name].params
+    return {name: parameter for parameter in cli.get_command(None, command_name).params
             if isinstance(parameter, click.Option) for name in parameter.opts}
 
 

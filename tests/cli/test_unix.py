@@ -122,10 +122,10 @@ def test_json_of_demo_turns_nan_into_null(tmp_path, monkeypatch, capsys):
 
 
 def test_the_group_has_every_command_and_every_option_explains_itself():
-    assert sorted(cli.commands) == ["annotate", "calibrate", "check", "demo", "evaluate",
+    assert cli.list_commands(None) == ["annotate", "calibrate", "check", "demo", "evaluate",
                                     "export", "import-cloud", "project", "report", "simulate",
                                     "split"]
-    for command in cli.commands.values():
+    for command in [cli.get_command(None, name) for name in cli.list_commands(None)]:
         assert "Example: transpec3d " + command.name in command.help, command.name
         for parameter in command.params:
             if parameter.param_type_name == "option":

@@ -2,10 +2,10 @@
 and print a short summary.
 
 Each command lives in its own module of this package as a plain click command;
-:mod:`transpec3d.cli.commands` lists them and this module adds them to the group
-:data:`cli` (defined in :mod:`transpec3d.cli._group`), so ``from transpec3d.cli import cli``
-gives the complete group. Heavy imports (NumPy kernels, OpenCV) happen inside the
-commands, so ``--help`` is fast. Summaries: :mod:`transpec3d.cli._output`.
+:mod:`transpec3d.cli.commands` lists them and the group :data:`cli` (defined in
+:mod:`transpec3d.cli._group`) imports a command's module when the command is used, so
+``from transpec3d.cli import cli`` gives the complete group. Heavy imports (NumPy
+kernels, OpenCV) happen inside the commands, so ``--help`` is fast. Summaries: :mod:`transpec3d.cli._output`.
 
 Exit status: 0 success, 2 user error (one clear message), 1 internal error, 130 after
 Ctrl-C (SIGINT), 143 after SIGTERM (one line on stderr, no traceback).
@@ -19,15 +19,11 @@ import click
 
 from transpec3d.cli._group import cli
 from transpec3d.cli._signals import Terminated, stop_signals_raise
-from transpec3d.cli.commands import COMMANDS
 from transpec3d.errors import TranspecError
 
 EXIT_USER_ERROR = 2
 EXIT_INTERNAL_ERROR = 1
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, the shell's convention
-
-for _command in COMMANDS:
-    cli.add_command(_command)
 
 __all__ = ["cli", "entry_point", "main"]
 
