@@ -7,7 +7,10 @@ Prints, as medians over the runs (after one warm-up that fills numba's cache):
   and the truth (disparity both views, masks) — with the default rig's imperfections (the
   figure that counts) and with ``--ideal`` beside it; target <= 1.5 s (issue 18: 3.1 s at
   67d3911); wall and CPU seconds (all threads) per part, since on a shared machine the wall
-  time mostly says how busy it is (the load average is printed);
+  time mostly says how busy it is (the load average is printed). What the cameras see of
+  the lab-fixed background is traced once per capture (in the warm-up here), as for every
+  scene of a capture after its first; the first scene's figure, with that tracing, is
+  printed beside;
 - ``transpec3d simulate OUT --scenes 4 --lightings 3 --scale 0.5`` as a fresh process
   (imports, calibration scans, checkerboards, scenes, files) — target <= 60 s.
 
@@ -85,10 +88,23 @@ def cli_seconds() -> float:
         shutil.rmtree(out, ignore_errors=True)
 
 
-def median_parts(runs: int, ideal: bool) -> dict[str, float]:
-    """Median of each part's seconds over `runs` scenes."""
-    scenes = [one_scene_seconds(ideal) for _ in range(runs)]
+def median_parts(runs: int, ideal: bool, *, first_scene: bool = False) -> dict[str, float]:
+    """Median of each part's seconds over `runs` scenes; with `first_scene` each one is the
+    first of a capture (nothing of the background traced yet)."""
+    scenes = []
+    for _ in range(runs):
+        if first_scene:
+            _forget_the_background()
+        scenes.append(one_scene_seconds(ideal))
     return {key: statistics.median(s[key] for s in scenes) for key in scenes[0]}
+
+
+def _forget_the_background() -> None:
+    """Empty the simulator's per-capture caches of what its cameras see of the background."""
+    from transpec3d.sim import active_stereo, render, truth
+
+    for cache in (active_stereo._BACKGROUND_CACHE, render._SURFACE_CACHE, truth._VIEW_CACHE):
+        cache.clear()
 
 
 def main() -> int:
@@ -99,15 +115,18 @@ def main() -> int:
           + f" on {os.cpu_count()} cores")
     one_scene_seconds(ideal=False)  # warm-up: compiles or loads the numba kernels
     rigs = {"default rig": median_parts(args.runs, ideal=False),
-            "--ideal": median_parts(args.runs, ideal=True)}
+            "--ideal": median_parts(args.runs, ideal=True),
+            "default rig, first scene": median_parts(args.runs, ideal=False, first_scene=True)}
     for rig, parts in rigs.items():
         print(f"{SCENE} ({rig}): " + ", ".join(f"{k} {v:.2f} s" for k, v in parts.items()))
     scene_s, ideal_s = rigs["default rig"]["total"], rigs["--ideal"]["total"]
     commands = [cli_seconds() for _ in range(args.runs)]
+    first = rigs["default rig, first scene"]
     print(f"{SCENE}: median {scene_s:.2f} s wall, {rigs['default rig']['total (CPU)']:.2f} s "
-          f"CPU (--ideal: {ideal_s:.2f} s wall, {rigs['--ideal']['total (CPU)']:.2f} s CPU) "
-          f"over {args.runs} runs; issue 18: {ISSUE_SCENE_S:.1f} s "
-          f"(target <= {TARGETS_S[SCENE]:.1f} s) {_verdict(scene_s, SCENE)}")
+          f"CPU (--ideal: {ideal_s:.2f} s wall, {rigs['--ideal']['total (CPU)']:.2f} s CPU; "
+          f"a capture's first scene: {first['total']:.2f} s wall, {first['total (CPU)']:.2f} s "
+          f"CPU) over {args.runs} runs; issue 18: {ISSUE_SCENE_S:.1f} s, today "
+          f"{scene_s:.2f} s (target <= {TARGETS_S[SCENE]:.1f} s) {_verdict(scene_s, SCENE)}")
     command_s = statistics.median(commands)
     print(f"{COMMAND}: median {command_s:.2f} s over {args.runs} runs "
           f"(target <= {TARGETS_S[COMMAND]:.0f} s) {_verdict(command_s, COMMAND)}")

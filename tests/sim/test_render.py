@@ -10,9 +10,10 @@ import pytest
 from transpec3d.dataset.materials import CODE_OF_KIND
 from transpec3d.geometry.transform import make_transform, rotation_about_axis
 from transpec3d.sim import scene as S
-from transpec3d.sim._render_kernel import (ENVIRONMENT_RADIANCE, LOW_TEXTURE_CONTRAST,
-                                          METAL_DIFFUSE, TEXTURE_CONTRAST, TRANSLUCENT_PASS,
-                                          TRANSLUCENT_SCATTER, shininess_from_roughness)
+from transpec3d.sim._render_kernel import (BACKGROUND_DIFFUSE, ENVIRONMENT_RADIANCE,
+                                          LOW_TEXTURE_CONTRAST, METAL_DIFFUSE, TEXTURE_CONTRAST,
+                                          TRANSLUCENT_PASS, TRANSLUCENT_SCATTER,
+                                          shininess_from_roughness)
 from transpec3d.sim.config import build_true_rig, default_sim_config
 from transpec3d.sim.generator import single_kind_scene
 from transpec3d.sim.lighting import blinn_phong, fresnel_dielectric
@@ -290,3 +291,28 @@ def test_sgbm_fails_on_transparent_objects(rig, config):
     empty = 1.0 - matched.sum() / glass.sum()
     bad = np.mean(np.abs(estimate[matched] - truth[matched]) > 2.0) if matched.any() else 1.0
     assert bad >= 0.3 or empty >= 0.3
+
+
+def test_the_background_traced_once_gives_the_radiance_of_every_path_traced(rig, config,
+                                                                           monkeypatch):
+    from transpec3d.sim import render as render_module
+    from transpec3d.sim.camera_scale import scaled_camera
+    from transpec3d.sim.generator import generate_scenes
+
+    calib = rig.sensor2
+    K, size = scaled_camera(calib.K1, calib.raw_size, 0.25)
+    emitters = emitter_positions(2, rig, np.random.default_rng(3))
+    power = np.sum((emitters - rig.axis.point) ** 2, axis=1)
+    scenes = [pack_scene(s, s.table_angle_deg, rig)
+              for s in generate_scenes(8, 3, config, rig)[5:8]]  # the room and every material
+
+    def radiance(packed):
+        return render_radiance_images(packed, K, calib.D1, size, rig.T_s_to_wcs, emitters,
+                                      power, AMBIENT)
+
+    reused = [radiance(packed) for packed in scenes]
+    state = next(reversed(render_module._SURFACE_CACHE.values()))[0]
+    assert np.mean(state == BACKGROUND_DIFFUSE) > 0.9  # most rays meet the diffuse room first
+    monkeypatch.setattr(render_module, "object_spheres", lambda packed: None)  # trace all
+    for packed, image in zip(scenes, reused, strict=True):
+        assert np.array_equal(radiance(packed), image)

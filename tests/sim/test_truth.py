@@ -109,3 +109,19 @@ def test_truth_files_round_trip(tmp_path, truths):
     assert instances.dtype == np.uint16 and np.array_equal(instances, truths[0].instances)
     assert np.array_equal(read_image(tmp_path / "materials.png"), truths[0].materials)
     assert (tmp_path / "depth_cam3.pfm").is_file()
+
+
+def test_the_background_cast_once_gives_the_maps_of_every_ray_cast(monkeypatch):
+    from transpec3d.sim import truth as truth_module
+
+    config = merge_sim_config({})  # the room: wall, table top and floor
+    rig = build_true_rig(config, 0.25)
+    scenes = [pack_scene(s, s.table_angle_deg, rig)
+              for s in generate_scenes(8, 5, config, rig)[5:8]]
+    reused = [scene_truth(packed, rig, camera3=True) for packed in scenes]
+    monkeypatch.setattr(truth_module, "object_spheres", lambda packed: None)  # cast all
+    for packed, truth in zip(scenes, reused, strict=True):
+        again = scene_truth(packed, rig, camera3=True)
+        for name in ("disp0", "disp1", "instances", "materials", "primitives", "depth_cam3"):
+            assert np.array_equal(getattr(truth, name), getattr(again, name), equal_nan=True), name
+        assert np.any(truth.instances > 0) and np.isfinite(truth.disp0).mean() > 0.9

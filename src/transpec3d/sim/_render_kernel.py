@@ -18,6 +18,11 @@ A camera ray follows one main path of at most :data:`MAX_BOUNCES` surface intera
 
 Because the geometry of the paths does not depend on the lighting, each path is traced once
 and every diffuse or glossy vertex is shaded for all L emitters, into ``radiance (L, N)``.
+The lab-fixed background is the same in every scene of a capture: where a ray meets it
+first (no object's bounding sphere near the ray), its surface point, normal and textured
+albedo come from :func:`background_surfaces`, traced once per camera, and only the shading
+(the emitters and the shadows the objects cast) is computed per scene — the same arithmetic
+as the full path, so the same radiance.
 Radiance is in units where a white Lambertian surface facing an emitter at its reference
 distance has 1 (the caller sets the emitter powers).
 
@@ -31,7 +36,7 @@ import math
 
 from numba import njit, prange
 
-from transpec3d.sim._trace_kernel import first_hit
+from transpec3d.sim._trace_kernel import first_hit, ray_near_spheres
 from transpec3d.sim.lighting import (blinn_phong, fresnel_dielectric, lambert, reflect,
                                      refract)
 from transpec3d.sim.texture import solid_texture
@@ -48,6 +53,10 @@ TRANSLUCENT_SCATTER = 0.45      # of the light entering a milky surface, scatter
 TRANSLUCENT_PASS = 0.35         # … and passed on
 LOW_TEXTURE_CONTRAST = 0.1      # milky scattering and metal show little texture
 HIGHLIGHT_CUTOFF = 1e-4         # skip the shadow ray of a negligible highlight
+
+# What a camera ray meets first in the background alone (background_surfaces): nothing, a
+# diffuse surface, or something whose path goes on (traced in full in every scene).
+BACKGROUND_MISS, BACKGROUND_DIFFUSE, BACKGROUND_TRACED = 0, 1, 2
 
 # Path end kinds reported by trace_main_paths (for the active-stereo model).
 END_MISS, END_DIFFUSE, END_TRANSLUCENT, END_ABORTED = 0, 1, 2, 3
@@ -172,10 +181,10 @@ def _textured_albedo(prim, material, px, py, pz, footprint, contrast, to_object,
                      scale):
     """Albedo of a diffuse surface at world point p, modulated by the solid texture in the
     object's frame (band-limited at the pixel `footprint`, mm)."""
-    m = to_object[prim]
-    x = m[0, 0] * px + m[0, 1] * py + m[0, 2] * pz + m[0, 3]
-    y = m[1, 0] * px + m[1, 1] * py + m[1, 2] * pz + m[1, 3]
-    z = m[2, 0] * px + m[2, 1] * py + m[2, 2] * pz + m[2, 3]
+    m = to_object  # indexed in place, not sliced (see _trace_kernel's notes)
+    x = m[prim, 0, 0] * px + m[prim, 0, 1] * py + m[prim, 0, 2] * pz + m[prim, 0, 3]
+    y = m[prim, 1, 0] * px + m[prim, 1, 1] * py + m[prim, 1, 2] * pz + m[prim, 1, 3]
+    z = m[prim, 2, 0] * px + m[prim, 2, 1] * py + m[prim, 2, 2] * pz + m[prim, 2, 3]
     texture = solid_texture(x, y, z, seed[material], scale[material], footprint)
     return albedo[material] * (1.0 - contrast + 2.0 * contrast * texture)
 
@@ -284,10 +293,70 @@ def _trace_pixel(out, pixel, ox, oy, oz, dx, dy, dz, pixel_angle, emitters, powe
         out[light, pixel] += throughput * ENVIRONMENT_RADIANCE
 
 
+@njit(cache=True)
+def _camera_ray(rotation, camera_directions, pixel):
+    """Direction in wcs of a pixel's ray (the camera frame's direction rotated)."""
+    cx = camera_directions[pixel, 0]
+    cy = camera_directions[pixel, 1]
+    cz = camera_directions[pixel, 2]
+    return (rotation[0, 0] * cx + rotation[0, 1] * cy + rotation[0, 2] * cz,
+            rotation[1, 0] * cx + rotation[1, 1] * cy + rotation[1, 2] * cz,
+            rotation[2, 0] * cx + rotation[2, 1] * cy + rotation[2, 2] * cz)
+
+
+@njit(cache=True, parallel=True)
+def background_surfaces(origin, rotation, camera_directions, pixel_angle, kind, to_local,
+                        params, prim_material, to_object, code, albedo, seed, scale, state,
+                        distance, normal, reflectance):
+    """What each camera ray meets first in the background alone, for :func:`render_radiance`.
+
+    Parameters
+    ----------
+    origin, rotation, camera_directions, pixel_angle
+        The camera, as in :func:`render_radiance`.
+    kind, to_local, params, prim_material, to_object
+        The packed background alone (no objects).
+    code, albedo, seed, scale
+        Packed material table.
+    state : int8 (N,)
+        Out: ``BACKGROUND_MISS``, ``BACKGROUND_DIFFUSE`` or ``BACKGROUND_TRACED`` (a
+        surface that does not end the path).
+    distance : float64 (N,)
+        Out: distance to the diffuse surface (mm); not set elsewhere.
+    normal : float64 (N, 3)
+        Out: its unit normal facing the camera; not set elsewhere.
+    reflectance : float64 (N,)
+        Out: its textured albedo at the hit; not set elsewhere.
+    """
+    for pixel in prange(camera_directions.shape[0]):
+        dx, dy, dz = _camera_ray(rotation, camera_directions, pixel)
+        t, nx, ny, nz, prim = first_hit(origin[0], origin[1], origin[2], dx, dy, dz, EPS_MM,
+                                        kind, to_local, params)
+        if prim < 0:
+            state[pixel] = BACKGROUND_MISS
+            continue
+        material = prim_material[prim]
+        if code[material] != DIFFUSE:
+            state[pixel] = BACKGROUND_TRACED
+            continue
+        state[pixel] = BACKGROUND_DIFFUSE
+        distance[pixel] = t
+        fx, fy, fz = (nx, ny, nz) if dx * nx + dy * ny + dz * nz < 0.0 else (-nx, -ny, -nz)
+        normal[pixel, 0] = fx
+        normal[pixel, 1] = fy
+        normal[pixel, 2] = fz
+        # as _trace_pixel computes them: the first vertex of the path
+        reflectance[pixel] = _textured_albedo(
+            prim, material, origin[0] + t * dx, origin[1] + t * dy, origin[2] + t * dz,
+            t * pixel_angle, TEXTURE_CONTRAST, to_object, albedo, seed, scale)
+
+
 @njit(cache=True, parallel=True)
 def render_radiance(origin, rotation, camera_directions, pixel_angle, emitters, power,
                     ambient, kind, to_local, params, prim_material, to_object, code, ior,
-                    albedo, seed, scale, roughness, absorption, out):
+                    albedo, seed, scale, roughness, absorption, object_spheres, near_margin,
+                    background_state, background_distance, background_normal,
+                    background_reflectance, out):
     """Trace one camera ray per pixel and shade it for every lighting.
 
     Parameters
@@ -310,19 +379,35 @@ def render_radiance(origin, rotation, camera_directions, pixel_angle, emitters, 
         Packed primitives (see :class:`transpec3d.sim.trace.PackedScene`).
     code, ior, albedo, seed, scale, roughness, absorption
         Packed material table.
+    object_spheres : float64 (G, 4)
+        The objects' bounding spheres (:func:`transpec3d.sim.trace.object_spheres`); a ray
+        near none of them (grown by `near_margin`) meets the background first.
+    near_margin : float
+        See :func:`transpec3d.sim._trace_kernel.ray_near_spheres`.
+    background_state, background_distance, background_normal, background_reflectance
+        :func:`background_surfaces` of this camera and the scene's background; pixels of
+        state ``BACKGROUND_TRACED`` are traced in full whatever the objects.
     out : float32 (L, N)
         Radiance per lighting and pixel, zeroed by the caller; filled in place.
     """
     for pixel in prange(camera_directions.shape[0]):
-        cx = camera_directions[pixel, 0]
-        cy = camera_directions[pixel, 1]
-        cz = camera_directions[pixel, 2]
-        dx = rotation[0, 0] * cx + rotation[0, 1] * cy + rotation[0, 2] * cz
-        dy = rotation[1, 0] * cx + rotation[1, 1] * cy + rotation[1, 2] * cz
-        dz = rotation[2, 0] * cx + rotation[2, 1] * cy + rotation[2, 2] * cz
-        _trace_pixel(out, pixel, origin[0], origin[1], origin[2], dx, dy, dz, pixel_angle,
-                     emitters, power, ambient, kind, to_local, params, prim_material,
-                     to_object, code, ior, albedo, seed, scale, roughness, absorption)
+        dx, dy, dz = _camera_ray(rotation, camera_directions, pixel)
+        state = background_state[pixel]
+        if state == BACKGROUND_TRACED or ray_near_spheres(
+                origin[0], origin[1], origin[2], dx, dy, dz, object_spheres, near_margin):
+            _trace_pixel(out, pixel, origin[0], origin[1], origin[2], dx, dy, dz,
+                         pixel_angle, emitters, power, ambient, kind, to_local, params,
+                         prim_material, to_object, code, ior, albedo, seed, scale, roughness,
+                         absorption)
+        elif state == BACKGROUND_DIFFUSE:
+            t = background_distance[pixel]
+            _shade_diffuse(out, pixel, background_reflectance[pixel], origin[0] + t * dx,
+                           origin[1] + t * dy, origin[2] + t * dz, background_normal[pixel, 0],
+                           background_normal[pixel, 1], background_normal[pixel, 2], emitters,
+                           power, ambient, kind, to_local, params, prim_material, code, ior)
+        else:
+            for light in range(emitters.shape[0]):
+                out[light, pixel] += ENVIRONMENT_RADIANCE
 
 
 @njit(cache=True, parallel=True)

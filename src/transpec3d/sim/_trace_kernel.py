@@ -8,6 +8,9 @@ the bounding sphere of the whole object in ``params[i, 8:12]`` with the index of
 primitive after the object in ``params[i, 12]`` (radius 0 on the other rows), so that a ray
 far from an object skips all its primitives at once. Ray parameters ``t`` are in units of
 the direction's length (mm for unit directions). Normals point out of the material.
+
+The tests take scalars and index arrays in place, never slices: a slice is an array whose
+reference count each call updates, per primitive and ray.
 """
 
 from __future__ import annotations
@@ -42,20 +45,18 @@ def _quadratic_roots(a, b, c):
 
 
 @njit(cache=True)
-def _sphere(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
-    r = p[0]
+def _sphere(r, sign, z_cut, _, ox, oy, oz, dx, dy, dz, t_min, t_max):
     t1, t2 = _quadratic_roots(dx * dx + dy * dy + dz * dz, ox * dx + oy * dy + oz * dz,
                               ox * ox + oy * oy + oz * oz - r * r)
     for t in (t1, t2):
-        if t_min < t < t_max and oz + t * dz >= p[2]:
-            s = p[1] / r
+        if t_min < t < t_max and oz + t * dz >= z_cut:
+            s = sign / r
             return t, s * (ox + t * dx), s * (oy + t * dy), s * (oz + t * dz)
     return _MISS
 
 
 @njit(cache=True)
-def _cone(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
-    r0, r1, height, sign = p[0], p[1], p[2], p[3]
+def _cone(r0, r1, height, sign, ox, oy, oz, dx, dy, dz, t_min, t_max):
     slope = (r1 - r0) / height
     q = r0 + slope * oz
     qd = slope * dz
@@ -76,7 +77,7 @@ def _cone(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
 
 
 @njit(cache=True)
-def _disc(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
+def _disc(r_inner, r_outer, nz, _, ox, oy, oz, dx, dy, dz, t_min, t_max):
     if dz == 0.0:
         return _MISS
     t = -oz / dz
@@ -84,22 +85,22 @@ def _disc(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
         x = ox + t * dx
         y = oy + t * dy
         rho2 = x * x + y * y
-        if p[0] * p[0] <= rho2 <= p[1] * p[1]:
-            return t, 0.0, 0.0, p[2]
+        if r_inner * r_inner <= rho2 <= r_outer * r_outer:
+            return t, 0.0, 0.0, nz
     return _MISS
 
 
 @njit(cache=True)
-def _plane(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
+def _plane(half_x, half_y, nz, _, ox, oy, oz, dx, dy, dz, t_min, t_max):
     if dz == 0.0:
         return _MISS
     t = -oz / dz
     if t_min < t < t_max:
-        if p[0] > 0.0 and abs(ox + t * dx) > p[0]:
+        if half_x > 0.0 and abs(ox + t * dx) > half_x:
             return _MISS
-        if p[1] > 0.0 and abs(oy + t * dy) > p[1]:
+        if half_y > 0.0 and abs(oy + t * dy) > half_y:
             return _MISS
-        return t, 0.0, 0.0, p[2]
+        return t, 0.0, 0.0, nz
     return _MISS
 
 
@@ -118,24 +119,24 @@ def _slab(o, d, half):
 
 
 @njit(cache=True)
-def _box(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
-    near_x, far_x = _slab(ox, dx, p[0])
-    near_y, far_y = _slab(oy, dy, p[1])
-    near_z, far_z = _slab(oz, dz, p[2])
+def _box(half_x, half_y, half_z, sign, ox, oy, oz, dx, dy, dz, t_min, t_max):
+    near_x, far_x = _slab(ox, dx, half_x)
+    near_y, far_y = _slab(oy, dy, half_y)
+    near_z, far_z = _slab(oz, dz, half_z)
     t_near = max(near_x, near_y, near_z)
     t_far = min(far_x, far_y, far_z)
     if t_near > t_far:
         return _MISS
     if t_min < t_near < t_max:
         # entering face: its outward normal opposes the ray
-        s = -p[3]
+        s = -sign
         if t_near == near_x:
             return t_near, s * math.copysign(1.0, dx), 0.0, 0.0
         if t_near == near_y:
             return t_near, 0.0, s * math.copysign(1.0, dy), 0.0
         return t_near, 0.0, 0.0, s * math.copysign(1.0, dz)
     if t_min < t_far < t_max:
-        s = p[3]
+        s = sign
         if t_far == far_x:
             return t_far, s * math.copysign(1.0, dx), 0.0, 0.0
         if t_far == far_y:
@@ -145,17 +146,18 @@ def _box(p, ox, oy, oz, dx, dy, dz, t_min, t_max):
 
 
 @njit(cache=True)
-def _intersect(kind, p, ox, oy, oz, dx, dy, dz, t_min, t_max):
+def _intersect(kind, p0, p1, p2, p3, ox, oy, oz, dx, dy, dz, t_min, t_max):
+    """A primitive's hit in its local frame, from its shape parameters `p0` … `p3`."""
     if kind == _SPHERE:
-        return _sphere(p, ox, oy, oz, dx, dy, dz, t_min, t_max)
+        return _sphere(p0, p1, p2, p3, ox, oy, oz, dx, dy, dz, t_min, t_max)
     if kind == _CONE:
-        return _cone(p, ox, oy, oz, dx, dy, dz, t_min, t_max)
+        return _cone(p0, p1, p2, p3, ox, oy, oz, dx, dy, dz, t_min, t_max)
     if kind == _DISC:
-        return _disc(p, ox, oy, oz, dx, dy, dz, t_min, t_max)
+        return _disc(p0, p1, p2, p3, ox, oy, oz, dx, dy, dz, t_min, t_max)
     if kind == _BOX:
-        return _box(p, ox, oy, oz, dx, dy, dz, t_min, t_max)
+        return _box(p0, p1, p2, p3, ox, oy, oz, dx, dy, dz, t_min, t_max)
     if kind == _PLANE:
-        return _plane(p, ox, oy, oz, dx, dy, dz, t_min, t_max)
+        return _plane(p0, p1, p2, p3, ox, oy, oz, dx, dy, dz, t_min, t_max)
     return _MISS
 
 
@@ -199,22 +201,22 @@ def first_hit(ox, oy, oz, dx, dy, dz, t_min, kind, to_local, params):
                                                 best_t):
             i += 1
             continue
-        m = to_local[i]
-        lox = m[0, 0] * ox + m[0, 1] * oy + m[0, 2] * oz + m[0, 3]
-        loy = m[1, 0] * ox + m[1, 1] * oy + m[1, 2] * oz + m[1, 3]
-        loz = m[2, 0] * ox + m[2, 1] * oy + m[2, 2] * oz + m[2, 3]
-        ldx = m[0, 0] * dx + m[0, 1] * dy + m[0, 2] * dz
-        ldy = m[1, 0] * dx + m[1, 1] * dy + m[1, 2] * dz
-        ldz = m[2, 0] * dx + m[2, 1] * dy + m[2, 2] * dz
-        t, nx, ny, nz = _intersect(kind[i], params[i], lox, loy, loz, ldx, ldy, ldz,
-                                   t_min, best_t)
+        m = to_local  # indexed in place, not sliced (see the module notes)
+        lox = m[i, 0, 0] * ox + m[i, 0, 1] * oy + m[i, 0, 2] * oz + m[i, 0, 3]
+        loy = m[i, 1, 0] * ox + m[i, 1, 1] * oy + m[i, 1, 2] * oz + m[i, 1, 3]
+        loz = m[i, 2, 0] * ox + m[i, 2, 1] * oy + m[i, 2, 2] * oz + m[i, 2, 3]
+        ldx = m[i, 0, 0] * dx + m[i, 0, 1] * dy + m[i, 0, 2] * dz
+        ldy = m[i, 1, 0] * dx + m[i, 1, 1] * dy + m[i, 1, 2] * dz
+        ldz = m[i, 2, 0] * dx + m[i, 2, 1] * dy + m[i, 2, 2] * dz
+        t, nx, ny, nz = _intersect(kind[i], params[i, 0], params[i, 1], params[i, 2],
+                                   params[i, 3], lox, loy, loz, ldx, ldy, ldz, t_min, best_t)
         if t < best_t:
             best_t = t
             best = i
             # local to world for a normal: the transpose of the world-to-local rotation
-            bx = m[0, 0] * nx + m[1, 0] * ny + m[2, 0] * nz
-            by = m[0, 1] * nx + m[1, 1] * ny + m[2, 1] * nz
-            bz = m[0, 2] * nx + m[1, 2] * ny + m[2, 2] * nz
+            bx = m[i, 0, 0] * nx + m[i, 1, 0] * ny + m[i, 2, 0] * nz
+            by = m[i, 0, 1] * nx + m[i, 1, 1] * ny + m[i, 2, 1] * nz
+            bz = m[i, 0, 2] * nx + m[i, 1, 2] * ny + m[i, 2, 2] * nz
         i += 1
     return best_t, bx, by, bz, best
 
@@ -296,24 +298,27 @@ def transform_directions(coordinates, matrix, out):
         out[i, 2] = vz / length
 
 
-@njit(cache=True, parallel=True)
-def rays_near_spheres(origin, directions, spheres, margin, out):
-    """Whether each ray ``origin + t d`` (t > 0) meets any of the spheres (G, 4) — rows
-    ``(cx, cy, cz, radius)`` — grown by the relative `margin`, into boolean `out` (N,).
+@njit(cache=True)
+def ray_near_spheres(ox, oy, oz, dx, dy, dz, spheres, margin):
+    """Whether the ray ``o + t d`` (t > 0) meets any of the spheres (G, 4) — rows
+    ``(cx, cy, cz, radius)`` — grown by the relative `margin` (and `margin` mm).
 
     With a margin above rounding this is a superset of the rays for which
     :func:`first_hit` tests a primitive inside one of the spheres.
     """
+    dd = dx * dx + dy * dy + dz * dz
+    for g in range(spheres.shape[0]):
+        radius = spheres[g, 3] * (1.0 + margin) + margin
+        if _may_hit_sphere(spheres[g, 0], spheres[g, 1], spheres[g, 2], radius, ox, oy, oz,
+                           dx, dy, dz, dd, 0.0, math.inf):
+            return True
+    return False
+
+
+@njit(cache=True, parallel=True)
+def rays_near_spheres(origin, directions, spheres, margin, out):
+    """:func:`ray_near_spheres` for the rays from `origin` along each of the `directions`
+    (N, 3), into boolean `out` (N,)."""
     for r in prange(directions.shape[0]):
-        dx = directions[r, 0]
-        dy = directions[r, 1]
-        dz = directions[r, 2]
-        dd = dx * dx + dy * dy + dz * dz
-        near = False
-        for g in range(spheres.shape[0]):
-            radius = spheres[g, 3] * (1.0 + margin) + margin
-            if _may_hit_sphere(spheres[g, 0], spheres[g, 1], spheres[g, 2], radius, origin[0],
-                               origin[1], origin[2], dx, dy, dz, dd, 0.0, math.inf):
-                near = True
-                break
-        out[r] = near
+        out[r] = ray_near_spheres(origin[0], origin[1], origin[2], directions[r, 0],
+                                  directions[r, 1], directions[r, 2], spheres, margin)

@@ -20,26 +20,22 @@ each left-camera ray's main branch (:func:`._render_kernel.trace_main_paths`):
 
 from __future__ import annotations
 
-import hashlib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from transpec3d.dataset.materials import CODE_OF_KIND
 from transpec3d.geometry.transform import apply_transform
 from transpec3d.sim._render_kernel import END_DIFFUSE, END_TRANSLUCENT, trace_main_paths
-from transpec3d.sim._trace_kernel import rays_near_spheres
 from transpec3d.sim.render import raw_camera_directions, sensor2_camera_poses
-from transpec3d.sim.trace import PackedScene, cast_rays
+from transpec3d.sim.trace import (PackedScene, background_key, background_only, cast_rays,
+                                  object_spheres, rays_near_objects)
 
 NOISE_SIGMA_MM = 0.042          # sensor2 plane std. dev. of the paper (docs/design.md §5)
 TRANSLUCENT_KEEP, TRANSLUCENT_NOISE_FACTOR = 0.5, 10.0
 REFRACTED_KEEP, REFRACTED_NOISE_FACTOR = 0.3, 4.0
 PHANTOM_KEEP = 0.05
 OCCLUSION_TOLERANCE_MM = 0.5
-#: Objects' bounding spheres grow by this (relative, and mm) in the test of which rays may
-#: meet them: far beyond rounding, so the test never misses a ray the kernels would trace.
-_SPHERE_MARGIN = 1e-6
 _BACKGROUND_CACHE: dict[bytes, _BackgroundPaths] = {}
 
 
@@ -68,8 +64,8 @@ def active_stereo_cloud(packed: PackedScene, rig_truth, *, rng: np.random.Genera
     background = _background_paths(packed, rig_truth, step)
     origin, directions, right_centre = background.origin, background.directions, \
         background.right_centre
-    spheres = _object_spheres(packed)
-    near = _near(origin, directions, spheres)
+    spheres = object_spheres(packed)
+    near = rays_near_objects(spheres, origin, directions)
     paths = background.with_rays(np.flatnonzero(near),
                                  _main_paths(packed, origin, directions[near]))
     end_points, length, end_kind, n_refracted, n_mirrored = paths.arrays()
@@ -83,7 +79,8 @@ def active_stereo_cloud(packed: PackedScene, rig_truth, *, rng: np.random.Genera
     candidates = np.flatnonzero(direct & ((end_kind == END_DIFFUSE)
                                           | (end_kind == END_TRANSLUCENT)))
     candidates = candidates[near[candidates]
-                            | _near(right_centre, end_points[candidates] - right_centre, spheres)]
+                            | rays_near_objects(spheres, right_centre,
+                                                end_points[candidates] - right_centre)]
     seen_by_right[candidates] = _visible_from(packed, right_centre, end_points[candidates])
 
     keep_probability = np.zeros(n)
@@ -156,13 +153,9 @@ def _background_paths(packed: PackedScene, rig_truth, step: int) -> _BackgroundP
     calib = rig_truth.sensor2
     T_s_to_wcs = rig_truth.T_s_to_wcs
     right_centre = sensor2_camera_poses(rig_truth)[1][:3, 3]
-    background = _background_only(packed)
-    key = hashlib.blake2b(b"".join(
-        np.ascontiguousarray(a, dtype=float).tobytes()
-        for a in (background.kind, background.to_local, background.params,
-                  background.material_code[background.material],
-                  background.refractive_index[background.material], calib.K1, calib.D1,
-                  calib.raw_size, step, T_s_to_wcs, right_centre))).digest()
+    background = background_only(packed)
+    key = background_key(background, calib.K1, calib.D1, calib.raw_size, step, T_s_to_wcs,
+                         right_centre)
     paths = _BACKGROUND_CACHE.get(key)
     if paths is None:
         camera_directions = raw_camera_directions(calib.K1, calib.D1, calib.raw_size, step=step)
@@ -179,36 +172,6 @@ def _background_paths(packed: PackedScene, rig_truth, step: int) -> _BackgroundP
         _BACKGROUND_CACHE.clear()
         _BACKGROUND_CACHE[key] = paths
     return paths
-
-
-def _background_only(packed: PackedScene) -> PackedScene:
-    """`packed` without its objects (the background's rows come last)."""
-    first = int(np.count_nonzero(packed.instance > 0))
-    params = packed.params[first:].copy()
-    params[params[:, 11] > 0, 12] -= first  # object ends index the remaining rows
-    return replace(packed, kind=packed.kind[first:], to_local=packed.to_local[first:],
-                   params=params, material=packed.material[first:],
-                   instance=packed.instance[first:], to_object=packed.to_object[first:],
-                   object_ids=())
-
-
-def _object_spheres(packed: PackedScene) -> np.ndarray | None:
-    """Bounding spheres (G, 4) of the objects (each object's first row holds its sphere);
-    None when an object is unbounded."""
-    objects = packed.instance > 0
-    first_rows = np.flatnonzero(objects & (np.diff(packed.instance, prepend=-1) != 0))
-    spheres = packed.params[first_rows, 8:12]
-    return None if np.any(spheres[:, 3] <= 0) else np.ascontiguousarray(spheres)
-
-
-def _near(origin: np.ndarray, directions: np.ndarray, spheres: np.ndarray | None) -> np.ndarray:
-    """Boolean (N,): the ray from `origin` along each direction may meet an object."""
-    if spheres is None:
-        return np.ones(directions.shape[0], dtype=bool)
-    near = np.empty(directions.shape[0], dtype=bool)
-    rays_near_spheres(np.ascontiguousarray(origin, dtype=float),
-                      np.ascontiguousarray(directions), spheres, _SPHERE_MARGIN, near)
-    return near
 
 
 def _visible_from(packed: PackedScene, centre: np.ndarray, points: np.ndarray) -> np.ndarray:

@@ -4,6 +4,9 @@ One ray per raw pixel centre leaves each camera through its lens model (the K, D
 true rig, undistorted once per camera with OpenCV and cached); the numba tracer of
 :mod:`._render_kernel` follows it through refraction, Fresnel reflection, mirrors and metal
 to textured diffuse surfaces and shades every lighting of the scene from the same paths.
+Where a camera's ray meets the lab-fixed background first, its surface and textured albedo
+are traced once per background and camera (every scene of a capture has the same) and only
+shaded per scene.
 Before the sensor, the lens darkens the image toward its corners (vignetting, a radial
 polynomial) and blurs it (a Gaussian), and each camera has its own gain (:class:`LensEffects`,
 from ``sensor2.blur_sigma_px``, ``vignetting`` and ``gain``, docs/design.md §5). The sensor
@@ -21,10 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from transpec3d.sim._render_kernel import render_radiance
+from transpec3d.sim._render_kernel import (BACKGROUND_TRACED, background_surfaces,
+                                           render_radiance)
 from transpec3d.sim.camera_scale import scaled_camera
 from transpec3d.sim.lighting import emitter_positions  # noqa: F401  (API of the renderer)
-from transpec3d.sim.trace import PackedScene, camera_rays, pixel_directions
+from transpec3d.sim.trace import (NEAR_MARGIN, PackedScene, background_key, background_only,
+                                  camera_rays, object_spheres, pixel_directions)
 
 EXPOSURE_DN = 255.0
 AMBIENT_IRRADIANCE = 0.25
@@ -32,6 +37,11 @@ FULL_WELL_ELECTRONS = 10000.0
 READ_NOISE_DN = 1.0
 _DIRECTION_CACHE: dict[tuple, np.ndarray] = {}
 _DIRECTION_CACHE_SIZE = 4
+#: :func:`._render_kernel.background_surfaces` per background and camera: sensor2's two
+#: cameras and camera3 (41 bytes a pixel).
+_SURFACE_CACHE: dict[bytes, tuple[np.ndarray, ...]] = {}
+_SURFACE_CACHE_SIZE = 3
+_VIGNETTING_CACHE: dict[tuple, np.ndarray] = {}
 
 
 @dataclass(frozen=True)
@@ -67,13 +77,22 @@ class LensEffects:
                    vignetting=tuple(s2["vignetting"]), gains=tuple(s2["gain"]))
 
     def vignetting_factor(self, K, size) -> np.ndarray:
-        """Relative illumination (H, W) of a camera with matrix `K` and `size` (W, H)."""
+        """Relative illumination (H, W) of a camera with matrix `K` and `size` (W, H);
+        read-only, kept for the cameras last asked for (every scene's are the same)."""
         width, height = (int(v) for v in size)
-        x = np.arange(width) - float(K[0, 2])
-        y = np.arange(height)[:, None] - float(K[1, 2])
-        r2 = (x ** 2 + y ** 2) / (0.25 * (width ** 2 + height ** 2))
-        k1, k2 = self.vignetting
-        return np.clip(1.0 + k1 * r2 + k2 * r2 ** 2, 0.0, None)
+        key = (np.asarray(K, dtype=float).tobytes(), width, height, self.vignetting)
+        factor = _VIGNETTING_CACHE.get(key)
+        if factor is None:
+            x = np.arange(width) - float(K[0, 2])
+            y = np.arange(height)[:, None] - float(K[1, 2])
+            r2 = (x ** 2 + y ** 2) / (0.25 * (width ** 2 + height ** 2))
+            k1, k2 = self.vignetting
+            factor = np.clip(1.0 + k1 * r2 + k2 * r2 ** 2, 0.0, None)
+            factor.setflags(write=False)
+            if len(_VIGNETTING_CACHE) >= _SURFACE_CACHE_SIZE:
+                _VIGNETTING_CACHE.pop(next(iter(_VIGNETTING_CACHE)))
+            _VIGNETTING_CACHE[key] = factor
+        return factor
 
     def apply(self, radiance: np.ndarray, K, size, camera: int,
               size_scale: float = 1.0) -> np.ndarray:
@@ -164,17 +183,77 @@ def render_radiance_images(packed: PackedScene, K, D, size, T_cam_to_wcs, emitte
                            ambient: float) -> np.ndarray:
     """Radiance (L, H, W) float32 of one raw camera for L emitters (see the module notes)."""
     width, height = (int(v) for v in size)
-    directions = raw_camera_directions(K, D, size)
+    camera = _RawCamera(K, D, (width, height), T_cam_to_wcs)
+    spheres = object_spheres(packed)
+    if spheres is None:  # an unbounded object may be anywhere: every path is traced
+        spheres = np.empty((0, 4))
+        surfaces = _read_only(np.full(width * height, BACKGROUND_TRACED, dtype=np.int8),
+                              np.empty(0), np.empty((0, 3)), np.empty(0))
+    else:
+        surfaces = _background_surfaces(packed, camera)
     out = np.zeros((emitters.shape[0], width * height), dtype=np.float32)
-    render_radiance(np.ascontiguousarray(T_cam_to_wcs[:3, 3]),
-                    np.ascontiguousarray(T_cam_to_wcs[:3, :3]), directions,
-                    1.0 / float(np.asarray(K)[0, 0]), emitters,
-                    np.asarray(power, dtype=float), float(ambient), packed.kind,
+    render_radiance(camera.origin, camera.rotation, camera.directions, camera.pixel_angle,
+                    emitters, np.asarray(power, dtype=float), float(ambient), packed.kind,
                     packed.to_local, packed.params, packed.material, packed.to_object,
                     packed.material_code, packed.refractive_index, packed.albedo,
                     packed.texture_seed, packed.texture_scale_mm, packed.roughness,
-                    packed.absorption_per_mm, out)
+                    packed.absorption_per_mm, spheres, NEAR_MARGIN, *surfaces, out)
     return out.reshape(-1, height, width)
+
+
+@dataclass(frozen=True, eq=False)
+class _RawCamera:
+    """A raw camera's parameters as the kernels take them."""
+
+    K: np.ndarray
+    D: np.ndarray | None
+    size: tuple[int, int]
+    T_cam_to_wcs: np.ndarray
+
+    @property
+    def directions(self) -> np.ndarray:
+        return raw_camera_directions(self.K, self.D, self.size)
+
+    @property
+    def origin(self) -> np.ndarray:
+        return np.ascontiguousarray(self.T_cam_to_wcs[:3, 3])
+
+    @property
+    def rotation(self) -> np.ndarray:
+        return np.ascontiguousarray(self.T_cam_to_wcs[:3, :3])
+
+    @property
+    def pixel_angle(self) -> float:
+        return 1.0 / float(np.asarray(self.K)[0, 0])
+
+
+def _background_surfaces(packed: PackedScene, camera: _RawCamera) -> tuple[np.ndarray, ...]:
+    """:func:`._render_kernel.background_surfaces` of the camera in the scene's background
+    (state, distance, normal, reflectance), traced once per background and camera."""
+    background = background_only(packed)
+    D = np.zeros(5) if camera.D is None else camera.D
+    key = background_key(background, camera.K, D, camera.size, camera.T_cam_to_wcs)
+    surfaces = _SURFACE_CACHE.get(key)
+    if surfaces is None:
+        n = camera.directions.shape[0]
+        surfaces = (np.empty(n, dtype=np.int8), np.empty(n), np.empty((n, 3)), np.empty(n))
+        background_surfaces(camera.origin, camera.rotation, camera.directions,
+                            camera.pixel_angle, background.kind, background.to_local,
+                            background.params, background.material, background.to_object,
+                            background.material_code, background.albedo,
+                            background.texture_seed, background.texture_scale_mm, *surfaces)
+        surfaces = _read_only(*surfaces)
+        if len(_SURFACE_CACHE) >= _SURFACE_CACHE_SIZE:
+            _SURFACE_CACHE.pop(next(iter(_SURFACE_CACHE)))
+        _SURFACE_CACHE[key] = surfaces
+    return surfaces
+
+
+def _read_only(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The arrays, made read-only (one type for the kernel, whichever way they were made)."""
+    for array in arrays:
+        array.setflags(write=False)
+    return arrays
 
 
 def emitter_powers(emitters: np.ndarray, rig_truth) -> np.ndarray:

@@ -9,7 +9,8 @@ per pixel centre of a raw (distorted) or a rectified camera.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import hashlib
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -17,14 +18,18 @@ import numpy as np
 from transpec3d.geometry.transform import invert_transform
 from transpec3d.rig.chain import table_motion
 from transpec3d.sim._trace_kernel import (  # noqa: F401  (first_hit is part of the API)
-    cast_rays_kernel, first_hit, transform_directions)
+    cast_rays_kernel, first_hit, rays_near_spheres, transform_directions)
 from transpec3d.sim.scene import SHAPE_PARAMS, Material, Scene, SceneObject
 
 #: Columns of the packed ``params``: shape, primitive bounds, object bounds and end.
 PARAMS_COLUMNS = SHAPE_PARAMS + 4 + 5
+#: Objects' bounding spheres grow by this (relative, and mm) in the test of which rays may
+#: meet them: far beyond rounding, so the test never misses a ray the kernels would trace.
+NEAR_MARGIN = 1e-6
 
-__all__ = ["Hits", "PackedScene", "camera_rays", "cast_rays", "first_hit", "pack_scene",
-           "pack_objects", "pixel_directions"]
+__all__ = ["Hits", "PackedScene", "background_key", "background_only", "camera_rays",
+           "cast_rays", "first_hit", "object_spheres", "pack_scene", "pack_objects",
+           "pixel_directions", "rays_near_objects"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -191,6 +196,70 @@ def _enclosing_sphere(spheres) -> tuple[float, float, float, float]:
     low = np.min(centres - radii[:, None], axis=0)
     middle = (low + np.max(centres + radii[:, None], axis=0)) / 2
     return (*middle.tolist(), float(np.max(np.linalg.norm(centres - middle, axis=1) + radii)))
+
+
+def background_only(packed: PackedScene) -> PackedScene:
+    """`packed` without its objects (the background's rows come last).
+
+    The background is lab-fixed: every scene of a capture has the same one, so what a
+    camera's rays meet in it can be traced once (:func:`background_key`) and reused for
+    the rays that meet no object (:func:`rays_near_objects`).
+    """
+    first = int(np.count_nonzero(packed.instance > 0))
+    params = packed.params[first:].copy()
+    params[params[:, 11] > 0, 12] -= first  # object ends index the remaining rows
+    return replace(packed, kind=packed.kind[first:], to_local=packed.to_local[first:],
+                   params=params, material=packed.material[first:],
+                   instance=packed.instance[first:], to_object=packed.to_object[first:],
+                   object_ids=())
+
+
+def background_key(background: PackedScene, *arrays) -> bytes:
+    """A digest of a background (:func:`background_only`) and of `arrays` (a camera's
+    parameters), the key of what is traced once per background and camera."""
+    material = background.material
+    tables = (background.material_code, background.refractive_index, background.albedo,
+              background.texture_seed, background.texture_scale_mm, background.roughness,
+              background.absorption_per_mm)
+    return hashlib.blake2b(b"".join(
+        np.ascontiguousarray(a, dtype=float).tobytes()
+        for a in (background.kind, background.to_local, background.params,
+                  background.to_object, *(table[material] for table in tables),
+                  *arrays))).digest()
+
+
+def object_spheres(packed: PackedScene) -> np.ndarray | None:
+    """Bounding spheres (G, 4) of the objects, rows ``(cx, cy, cz, radius)`` (each object's
+    first row holds its sphere); None when an object is unbounded.
+
+    Examples
+    --------
+    >>> from transpec3d.sim.scene import SceneObject, Material, sphere
+    >>> ball = SceneObject("b", "ball", Material("m", "diffuse"), (sphere(5.0),))
+    >>> object_spheres(pack_objects([ball], None, np.eye(4))).tolist()
+    [[0.0, 0.0, 0.0, 5.0]]
+    """
+    objects = packed.instance > 0
+    first_rows = np.flatnonzero(objects & (np.diff(packed.instance, prepend=-1) != 0))
+    spheres = packed.params[first_rows, 8:12]
+    return None if np.any(spheres[:, 3] <= 0) else np.ascontiguousarray(spheres)
+
+
+def rays_near_objects(spheres: np.ndarray | None, origin: np.ndarray,
+                      directions: np.ndarray) -> np.ndarray:
+    """Boolean (N,): the ray from `origin` (3,) along each direction (N, 3) may meet an
+    object of bounding `spheres` (:func:`object_spheres`; None: every ray may).
+
+    A ray outside this set meets what it would meet in the background alone: the kernels
+    skip an object whose sphere a ray misses.
+    """
+    if spheres is None:
+        return np.ones(directions.shape[0], dtype=bool)
+    near = np.empty(directions.shape[0], dtype=bool)
+    rays_near_spheres(np.ascontiguousarray(origin, dtype=float),
+                      np.ascontiguousarray(directions, dtype=float), spheres, NEAR_MARGIN,
+                      near)
+    return near
 
 
 def cast_rays(packed: PackedScene, origins: np.ndarray, directions: np.ndarray, *,

@@ -6,6 +6,11 @@ background included — gives the depth Z in the rectified left frame and the di
 ``d = x_l - x_r = f·B/Z - doffs`` (docs/design.md §4.6), which is where the matcher's left-view
 (right-view) disparity should be. Pixels without a surface, or with ``d < 0``, are invalid
 (NaN in memory, +inf in the PFM files).
+
+Every scene of a capture has the same lab-fixed background and views: what each view sees of
+the background alone is computed once, and per scene only the rays that may meet an object
+(:func:`~transpec3d.sim.trace.rays_near_objects`) are cast; the others meet the background
+first, so the maps are the same as casting every ray.
 """
 
 from __future__ import annotations
@@ -19,10 +24,13 @@ import numpy as np
 from transpec3d.io.atomic import write_text_atomic
 from transpec3d.io.image import write_image
 from transpec3d.io.pfm import write_pfm
-from transpec3d.sim.trace import PackedScene, camera_rays, cast_rays
+from transpec3d.sim.trace import (PackedScene, background_key, background_only, camera_rays,
+                                  cast_rays, object_spheres, rays_near_objects)
 
-_RAY_CACHE: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-_RAY_CACHE_SIZE = 2
+#: What the views of a capture (sensor2's rectified left and right, camera3) see of its
+#: background (:class:`_ViewHits`), per background and view.
+_VIEW_CACHE: dict[bytes, _ViewHits] = {}
+_VIEW_CACHE_SIZE = 3
 
 TRUTH_README = """\
 # Simulator truth
@@ -83,16 +91,23 @@ def scene_truth(packed: PackedScene, rig, *, camera3: bool = False) -> SceneTrut
     calib = rig.sensor2
     width, height = calib.rect_size
     T_right_rect_to_wcs = rig.T_s_to_wcs @ calib.T_right_to_s @ calib.T_right_rect_to_right
-    left = cast_rays(packed, *_rectified_rays(calib.P1, calib.rect_size, rig.T_s_rect_to_wcs))
-    right = cast_rays(packed, *_rectified_rays(calib.P2, calib.rect_size, T_right_rect_to_wcs))
-    disp0 = disparity_of_points(left.points, rig.T_wcs_to_s_rect, calib).reshape(height, width)
-    disp1 = disparity_of_points(right.points, rig.T_wcs_to_s_rect, calib).reshape(height, width)
+
+    def disparity(points):
+        return disparity_of_points(points, rig.T_wcs_to_s_rect, calib)
+
+    key = (rig.T_wcs_to_s_rect, calib.focal, calib.baseline, calib.doffs)
+    left = _view_hits(packed, calib.P1[:, :3], calib.rect_size, rig.T_s_rect_to_wcs, disparity,
+                      key)
+    right = _view_hits(packed, calib.P2[:, :3], calib.rect_size, T_right_rect_to_wcs,
+                       disparity, key)
     on_object = left.instance > 0
     instances = np.where(on_object, left.instance, 0).astype(np.uint16).reshape(height, width)
     materials = np.where(on_object, left.code, 0).astype(np.uint8).reshape(height, width)
     depth = _camera3_depth(packed, rig) if camera3 else None
-    return SceneTruth(disp0=disp0, disp1=disp1, instances=instances, materials=materials,
-                      primitives=left.primitive.reshape(height, width), depth_cam3=depth)
+    return SceneTruth(disp0=left.value.reshape(height, width),
+                      disp1=right.value.reshape(height, width), instances=instances,
+                      materials=materials, primitives=left.primitive.reshape(height, width),
+                      depth_cam3=depth)
 
 
 def write_truth(folder: str | os.PathLike, truth: SceneTruth) -> None:
@@ -122,26 +137,88 @@ def disparity_of_points(points_wcs: np.ndarray, T_wcs_to_s_rect: np.ndarray,
     return disparity.astype(np.float32)
 
 
-def _rectified_rays(P, size, T_rect_to_wcs):
-    """Rays of a rectified view (projection matrix P, pose of the rectified camera); the
-    last two views are kept, since every scene of a capture is seen by the same two (the
-    rays cost as much as casting them)."""
-    key = tuple(np.asarray(a, dtype=float).tobytes() for a in (P, size, T_rect_to_wcs))
-    if key not in _RAY_CACHE:
-        while len(_RAY_CACHE) >= _RAY_CACHE_SIZE:
-            _RAY_CACHE.pop(next(iter(_RAY_CACHE)))
-        _RAY_CACHE[key] = camera_rays(P[:, :3], None, size, T_rect_to_wcs)
-    return _RAY_CACHE[key]
+@dataclass(frozen=True, eq=False)
+class _ViewHits:
+    """The first surfaces of a pinhole view's rays (N,), pixel by pixel.
+
+    Attributes
+    ----------
+    value : float32 (N,)
+        What the view's `measure` makes of each hit point (NaN, or the measure of NaN points,
+        where nothing is hit).
+    primitive, instance, code : int32 (N,)
+        As in :class:`~transpec3d.sim.trace.Hits`.
+    """
+
+    value: np.ndarray
+    primitive: np.ndarray
+    instance: np.ndarray
+    code: np.ndarray
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        return self.value, self.primitive, self.instance, self.code
+
+
+@dataclass(frozen=True, eq=False)
+class _BackgroundView(_ViewHits):
+    """A view's rays (origin (3,), unit directions (N, 3), wcs) and their hits in the
+    background alone (primitives numbered within the background)."""
+
+    origin: np.ndarray = None
+    directions: np.ndarray = None
+
+
+def _view_hits(packed: PackedScene, K, size, T_cam_to_wcs, measure, measure_key) -> _ViewHits:
+    """The first surfaces of a pinhole view (matrix `K`, `size`, pose) in `packed`, with
+    ``measure(points (K, 3)) -> float32 (K,)`` of the hit points (`measure_key`: the arrays
+    it depends on)."""
+    background = _background_view(packed, K, size, T_cam_to_wcs, measure, measure_key)
+    first = int(np.count_nonzero(packed.instance > 0))  # the background's rows come last
+    primitive = np.where(background.primitive >= 0, background.primitive + first, -1)
+    hits = _ViewHits(background.value.copy(), primitive.astype(np.int32),
+                     background.instance.copy(), background.code.copy())
+    near = np.flatnonzero(rays_near_objects(object_spheres(packed), background.origin,
+                                            background.directions))
+    found = cast_rays(packed, np.broadcast_to(background.origin, (near.size, 3)),
+                      background.directions[near])
+    for array, replacement in zip(hits.arrays(), (measure(found.points), found.primitive,
+                                                  found.instance, found.code), strict=True):
+        array[near] = replacement
+    return hits
+
+
+def _background_view(packed: PackedScene, K, size, T_cam_to_wcs, measure,
+                     measure_key) -> _BackgroundView:
+    """A view's rays and their hits in the background of `packed`; the last views are kept,
+    since every scene of a capture is seen by the same ones in front of the same background
+    (its rays cost as much as casting them)."""
+    background = background_only(packed)
+    key = background_key(background, K, size, T_cam_to_wcs, *measure_key)
+    view = _VIEW_CACHE.get(key)
+    if view is None:
+        origins, directions = camera_rays(K, None, size, T_cam_to_wcs)
+        hits = cast_rays(background, origins, directions)
+        view = _BackgroundView(measure(hits.points), hits.primitive, hits.instance, hits.code,
+                               origin=origins[0].copy(), directions=directions)
+        for array in (*view.arrays(), view.origin, view.directions):
+            array.setflags(write=False)
+        while len(_VIEW_CACHE) >= _VIEW_CACHE_SIZE:
+            _VIEW_CACHE.pop(next(iter(_VIEW_CACHE)))
+        _VIEW_CACHE[key] = view
+    return view
 
 
 def _camera3_depth(packed: PackedScene, rig) -> np.ndarray:
     camera = rig.camera3
     T_cam3_to_wcs = rig.T_s_to_wcs @ camera.T_cam3_to_s
-    hits = cast_rays(packed, *camera_rays(camera.K, None, camera.size, T_cam3_to_wcs))
     T_wcs_to_cam3 = np.asarray(camera.T_s_to_cam3) @ rig.T_wcs_to_s
-    depth = _depth_along(hits.points, T_wcs_to_cam3)
+
+    def depth(points):
+        return _depth_along(points, T_wcs_to_cam3).astype(np.float32)
+
+    hits = _view_hits(packed, camera.K, camera.size, T_cam3_to_wcs, depth, (T_wcs_to_cam3,))
     width, height = camera.size
-    return depth.astype(np.float32).reshape(height, width)
+    return hits.value.reshape(height, width)
 
 
 def _depth_along(points: np.ndarray, T_wcs_to_cam: np.ndarray) -> np.ndarray:
