@@ -210,6 +210,13 @@ def print_z(record: dict, indent: str) -> None:
           f"{z_figures(kept)[0]:.2f}")
     print(f"{indent}variance shares: " + ", ".join(
         f"{name} {share:.2f}" for name, share in variance_shares(record).items()))
+    if "var_occlusion_edge" in record:
+        # a few pixels beside edges hold bounds of whole pixels, which swamp the sums
+        away = record["var_occlusion_edge"] == 0
+        print(f"{indent}off the {int((~away).sum())} occlusion-edge pixels: " + ", ".join(
+            f"{name} {share:.2f}" for name, share in variance_shares(
+                {key: value[away] for key, value in record.items()}).items()
+            if name != "occlusion_edge"))
 
 
 def variance_shares(record: dict) -> dict:
