@@ -179,6 +179,20 @@ def test_stagings_of_killed_writers_are_removed(tmp_path):
     assert list(out.iterdir()) == []
 
 
+def test_temporaries_of_writers_killed_before_their_rename_are_not_committed(tmp_path):
+    out = tmp_path / "out"
+    with OutputFolder(out) as folder:
+        previews = folder.path("previews/scene.png").parent
+        (previews / "scene.png").write_bytes(b"whole")
+        # named as atomic_path names them: what a killed worker leaves
+        (previews / ".scene.png.k3j_x9a2.tmp.png").write_bytes(b"half")
+        scenes = folder.path("scenes/calib.txt").parent
+        (scenes / ".calib.txt.abcdefgh.tmp.txt").write_bytes(b"half")
+        (scenes / ".hidden.txt").write_bytes(b"kept")
+    assert tree(out) == {"previews": None, "previews/scene.png": b"whole", "scenes": None,
+                         "scenes/.hidden.txt": b"kept"}
+
+
 def test_a_real_full_disk(tmp_path):
     with tiny_tmpfs(tmp_path / "small") as mount:
         (mount / "out").mkdir()

@@ -4,9 +4,14 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+
+
+# What atomic_path names its temporaries: ".<name>.<mkstemp's 8 characters>.tmp<suffix>".
+_TEMPORARY_NAME = re.compile(r"\..+\.[a-z0-9_]{8}\.tmp(\.[^.]*)?")
 
 
 def current_umask() -> int:
@@ -67,6 +72,19 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def is_atomic_temporary(path: str | os.PathLike) -> bool:
+    """Whether `path` is named as :func:`atomic_path`'s temporary files are: the leftover of
+    a writer killed (SIGKILL, power loss) before its rename.
+
+    Examples
+    --------
+    >>> with atomic_path("/tmp/figure.png") as tmp:
+    ...     is_atomic_temporary(tmp), is_atomic_temporary("/tmp/figure.png")
+    (True, False)
+    """
+    return _TEMPORARY_NAME.fullmatch(Path(path).name) is not None
 
 
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:

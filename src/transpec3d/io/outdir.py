@@ -22,6 +22,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from transpec3d.errors import OutputError
+from transpec3d.io.atomic import is_atomic_temporary
 from transpec3d.io.paths import check_plain_name, is_within
 
 __all__ = ["OutputFolder", "check_output_file", "output_errors", "refuse_overlap",
@@ -286,6 +287,11 @@ class OutputFolder:
         return False
 
     def _commit(self) -> None:
+        # Files whose writers were killed before their rename (a cluster worker, whose task
+        # ran again and wrote the file under its name) are never part of the result.
+        for leftover in filter(is_atomic_temporary, list(self.staging.rglob(".*"))):
+            if leftover.is_file():
+                leftover.unlink()
         moved: list[tuple[Path, Path | None]] = []
         backups = Path(tempfile.mkdtemp(prefix=_BACKUP_PREFIX, dir=self.root))
         try:
