@@ -1,10 +1,13 @@
 """Writing the parts of a simulated capture directory (docs/design.md §6.1).
 
 File names and the format version are those of :mod:`transpec3d.capture.layout`, the module
-the reader uses. Each function writes one part — ``capture.yaml``, the calibration scans, one scene with its
-truth — from the true rig and the configuration; :func:`transpec3d.pipeline.simulate.
+the reader uses. Each function writes one part — ``capture.yaml``, the calibration scans,
+one scene with its truth — from the true rig and the configuration; :func:`transpec3d.pipeline.simulate.
 simulate_capture` calls them in order. Every file is written atomically, and nothing
-depends on the clock: the same seed gives byte-identical files.
+depends on the clock: the same seed gives byte-identical files. Camera images are
+uncompressed PNG, as in the data set (:func:`transpec3d.io.image.write_image`): what
+compression saves of a noisy camera image costs more to encode, and to decode in every
+command that reads it (calibrate, check, annotate), than the bytes cost to store.
 """
 
 from __future__ import annotations
@@ -117,8 +120,8 @@ def write_checkerboards(root: Path, config: dict, rig, rng: np.random.Generator)
                                       supersample=cal["board_supersample"],
                                       noise=cal["board_noise"], rng=rng)
     for k, (left, right) in enumerate(views):
-        write_image(folder / f"left_{k:03d}.png", left)
-        write_image(folder / f"right_{k:03d}.png", right)
+        write_image(folder / f"left_{k:03d}.png", left, compress=False)
+        write_image(folder / f"right_{k:03d}.png", right, compress=False)
     return len(views)
 
 
@@ -178,13 +181,14 @@ def write_scene(root: Path, scene: Scene, index: int, config: dict, rig, seed: i
                               lens=LensEffects.from_config(config, rig))
     images = _folder(folder / capture.SENSOR2_IMAGES)
     for k, (left, right) in zip(scene.lightings, pairs, strict=True):
-        write_image(images / capture.sensor2_image_name("left", k), left)
-        write_image(images / capture.sensor2_image_name("right", k), right)
+        write_image(images / capture.sensor2_image_name("left", k), left, compress=False)
+        write_image(images / capture.sensor2_image_name("right", k), right, compress=False)
     cloud = active_stereo_cloud(packed, rig, rng=rng(4),
                                 step=config["calibration"]["active_stereo_step"])
     write_ply(folder / capture.SENSOR2_CLOUD, _xyz(cloud))
     if camera3:
-        write_image(folder / capture.CAMERA3_IMAGE, render_camera3(packed, rig, rng(5)))
+        write_image(folder / capture.CAMERA3_IMAGE, render_camera3(packed, rig, rng(5)),
+                    compress=False)
     write_truth(_folder(root / "truth" / "scenes" / scene.id),
                 scene_truth(packed, rig, camera3=camera3))
     return {"sensor1_points": len(scan.points), "sensor2_points": len(cloud),
