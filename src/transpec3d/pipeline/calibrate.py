@@ -50,6 +50,7 @@ import os
 from collections.abc import Callable
 from contextlib import closing
 from dataclasses import dataclass, field, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -395,30 +396,20 @@ def _fit_bar(path: Path, distance: float, diameters, threshold: float,
 
 # --- the parallel part ---------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class _Fit:
-    """One specimen scan's fit for a worker process: ``function(*args)``."""
-
-    function: Callable
-    args: tuple
-
-    def __call__(self):
-        return self.function(*self.args)
-
-
 def _specimen_fits(calibration: Path, nominal, hemisphere, threshold, ball, ball_paths,
-                   bar_paths, bar_setting) -> list[tuple[str, _Fit]]:
-    """The scans' fits as ``(key, fit)`` jobs, the largest clouds first (they take longest,
-    and the pool ends sooner when the small ones come last)."""
+                   bar_paths, bar_setting) -> list[tuple[str, partial]]:
+    """The scans' fits as ``(key, fit)`` jobs for worker processes (partials of module
+    functions pickle), the largest clouds first (they take longest, and the pool ends
+    sooner when the small ones come last)."""
     wcs = calibration / WCS_DIR
-    fits = [("wcs sensor2", _Fit(_fit_wcs_file, (wcs / "sensor2.ply", nominal, hemisphere,
-                                                 threshold)))]
-    fits += [(f"bar {index}", _Fit(_fit_bar, (path, *bar_setting, threshold, index)))
+    fits = [("wcs sensor2", partial(_fit_wcs_file, wcs / "sensor2.ply", nominal, hemisphere,
+                                    threshold))]
+    fits += [(f"bar {index}", partial(_fit_bar, path, *bar_setting, threshold, index))
              for index, path in enumerate(bar_paths)]
-    fits += [("wcs sensor1", _Fit(_fit_wcs_file, (wcs / "sensor1.ply", nominal, hemisphere,
-                                                  threshold))),
-             ("prism", _Fit(_prism_faces, (calibration / ANGLE_DIR, threshold)))]
-    fits += [(f"ball {index}", _Fit(_fit_ball, (path, ball, threshold, index)))
+    fits += [("wcs sensor1", partial(_fit_wcs_file, wcs / "sensor1.ply", nominal, hemisphere,
+                                     threshold)),
+             ("prism", partial(_prism_faces, calibration / ANGLE_DIR, threshold))]
+    fits += [(f"ball {index}", partial(_fit_ball, path, ball, threshold, index))
              for index, path in enumerate(ball_paths)]
     return fits
 
