@@ -29,7 +29,7 @@ from transpec3d.sim._render_kernel import (BACKGROUND_TRACED, background_surface
 from transpec3d.sim.camera_scale import scaled_camera
 from transpec3d.sim.lighting import emitter_positions  # noqa: F401  (API of the renderer)
 from transpec3d.sim.trace import (NEAR_MARGIN, PackedScene, background_key, background_only,
-                                  camera_rays, object_spheres, pixel_directions)
+                                  camera_rays, object_spheres, pixel_directions, remember)
 
 EXPOSURE_DN = 255.0
 AMBIENT_IRRADIANCE = 0.25
@@ -89,9 +89,7 @@ class LensEffects:
             k1, k2 = self.vignetting
             factor = np.clip(1.0 + k1 * r2 + k2 * r2 ** 2, 0.0, None)
             factor.setflags(write=False)
-            if len(_VIGNETTING_CACHE) >= _SURFACE_CACHE_SIZE:
-                _VIGNETTING_CACHE.pop(next(iter(_VIGNETTING_CACHE)))
-            _VIGNETTING_CACHE[key] = factor
+            remember(_VIGNETTING_CACHE, key, factor, _SURFACE_CACHE_SIZE)
         return factor
 
     def apply(self, radiance: np.ndarray, K, size, camera: int,
@@ -242,10 +240,7 @@ def _background_surfaces(packed: PackedScene, camera: _RawCamera) -> tuple[np.nd
                             background.params, background.material, background.to_object,
                             background.material_code, background.albedo,
                             background.texture_seed, background.texture_scale_mm, *surfaces)
-        surfaces = _read_only(*surfaces)
-        if len(_SURFACE_CACHE) >= _SURFACE_CACHE_SIZE:
-            _SURFACE_CACHE.pop(next(iter(_SURFACE_CACHE)))
-        _SURFACE_CACHE[key] = surfaces
+        surfaces = remember(_SURFACE_CACHE, key, _read_only(*surfaces), _SURFACE_CACHE_SIZE)
     return surfaces
 
 
@@ -318,7 +313,5 @@ def raw_camera_directions(K, D, size, step: int = 1) -> np.ndarray:
             directions = pixel_directions(K, D, np.column_stack([xs.ravel(), ys.ravel()]))
         directions = np.ascontiguousarray(directions)
         directions.setflags(write=False)
-        if len(_DIRECTION_CACHE) >= _DIRECTION_CACHE_SIZE:
-            _DIRECTION_CACHE.pop(next(iter(_DIRECTION_CACHE)))
-        _DIRECTION_CACHE[key] = directions
+        remember(_DIRECTION_CACHE, key, directions, _DIRECTION_CACHE_SIZE)
     return directions

@@ -228,6 +228,25 @@ def background_key(background: PackedScene, *arrays) -> bytes:
                   *arrays))).digest()
 
 
+def remember(cache: dict, key, value, size: int):
+    """Store `value` under `key` in `cache`, first dropping the oldest entries so that it
+    holds at most `size`; returns `value`. The caches of what a capture's fixed cameras and
+    background give every scene alike.
+
+    Examples
+    --------
+    >>> cache = {}
+    >>> [remember(cache, key, key * 10, 2) for key in (1, 2, 3)]
+    [10, 20, 30]
+    >>> sorted(cache)
+    [2, 3]
+    """
+    while len(cache) >= size:
+        cache.pop(next(iter(cache)))
+    cache[key] = value
+    return value
+
+
 def object_spheres(packed: PackedScene) -> np.ndarray | None:
     """Bounding spheres (G, 4) of the objects, rows ``(cx, cy, cz, radius)`` (each object's
     first row holds its sphere); None when an object is unbounded.

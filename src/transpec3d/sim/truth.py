@@ -25,7 +25,7 @@ from transpec3d.io.atomic import write_text_atomic
 from transpec3d.io.image import write_image
 from transpec3d.io.pfm import write_pfm
 from transpec3d.sim.trace import (PackedScene, background_key, background_only, camera_rays,
-                                  cast_rays, object_spheres, rays_near_objects)
+                                  cast_rays, object_spheres, rays_near_objects, remember)
 
 #: What the views of a capture (sensor2's rectified left and right, camera3) see of its
 #: background (:class:`_ViewHits`), per background and view.
@@ -202,9 +202,7 @@ def _background_view(packed: PackedScene, K, size, T_cam_to_wcs, measure,
                                origin=origins[0].copy(), directions=directions)
         for array in (*view.arrays(), view.origin, view.directions):
             array.setflags(write=False)
-        while len(_VIEW_CACHE) >= _VIEW_CACHE_SIZE:
-            _VIEW_CACHE.pop(next(iter(_VIEW_CACHE)))
-        _VIEW_CACHE[key] = view
+        remember(_VIEW_CACHE, key, view, _VIEW_CACHE_SIZE)
     return view
 
 
