@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from transpec3d.errors import TranspecError
+from transpec3d.raster._pixel_state import BandStatePool
 from transpec3d.raster.tmrp import tmrp
 
 
@@ -75,6 +76,29 @@ def test_extra_values_are_averaged_over_the_same_candidates(tmrp_kernels):
     np.testing.assert_allclose(extra[1], -image, rtol=1e-12)
     _, coefficients = _coefficients(positions, values, index, (18, 14), "max")
     np.testing.assert_allclose(extra[2], coefficients @ (2 * sigmas), rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize("log_room", [True, False])
+@pytest.mark.parametrize("raster_filter", ["max", "min", "none"])
+def test_channels_are_projected_as_their_own_values_would_be(tmrp_kernels, raster_filter,
+                                                               log_room, monkeypatch):
+    # The values themselves as a channel give the image bit for bit; without a filter,
+    # where the candidates do not depend on the values, every channel is its own
+    # projection. Also when the candidate log starts without room (the band is redone).
+    positions, values, index, sigmas = _folded_cloud()
+    if not log_room:
+        monkeypatch.setattr("transpec3d.raster._pixel_state.LOG_ENTRIES_PER_PIXEL", 0.0)
+        monkeypatch.setattr("transpec3d.raster.tmrp._BAND_STATES", BandStatePool())
+    channels = [values, 3.0 * sigmas - values]
+    image, counts, extra, variance = tmrp(positions, values, index, (18, 14), raster_filter,
+                                          return_counts=True, extra_values=channels,
+                                          point_variances=sigmas**2)
+    assert (counts > 2).sum() > 20  # pixels of several cells, off the lazy pairs
+    np.testing.assert_array_equal(extra[0], image)
+    assert np.array_equal(np.isnan(variance), np.isnan(image))
+    if raster_filter == "none":
+        np.testing.assert_array_equal(
+            extra[1], tmrp(positions, channels[1], index, (18, 14), raster_filter))
 
 
 def test_negative_or_non_finite_variances_are_refused():

@@ -40,10 +40,6 @@ N_FILTER_ACC_ROWS = 4
 FILTER_NONE = 0
 FILTER_MIN = 1
 FILTER_MAX = 2
-# The reference of each multi-candidate pixel is given, as an earlier projection of the same
-# positions with FILTER_MIN or FILTER_MAX exported it: another value of the same points
-# is averaged over exactly the candidates that projection kept.
-FILTER_GIVEN = 3
 
 # Columns of span.
 REF_RX = 0
@@ -61,7 +57,7 @@ LOG_ENTRIES_PER_PIXEL = 1.0
 _LOG_VALUE = 5
 
 
-def band_buffers(band_height, width, raster_filter, log_entries=None):
+def band_buffers(band_height, width, raster_filter, channels=0, log_entries=None):
     """Allocate the TMRP pixel state of one band (``count`` 0, which each band leaves it,
     the rest undefined).
 
@@ -70,7 +66,9 @@ def band_buffers(band_height, width, raster_filter, log_entries=None):
     band_height, width : int
         Rows and columns of the band, pixels.
     raster_filter : int
-        ``FILTER_NONE``, ``FILTER_MIN``, ``FILTER_MAX`` or ``FILTER_GIVEN``.
+        ``FILTER_NONE``, ``FILTER_MIN`` or ``FILTER_MAX``.
+    channels : int
+        Values per point projected besides the value (K; they need the log).
     log_entries : int, optional
         Capacity of the candidate log (default: ``LOG_ENTRIES_PER_PIXEL`` per pixel).
 
@@ -80,14 +78,15 @@ def band_buffers(band_height, width, raster_filter, log_entries=None):
         ``acc`` (3 or 4, P) float64, ``count`` (P,) int32, ``span`` (P or 0, 6) int16,
         ``log_head``, ``log_tail`` (P or 0,) int32, and the log: ``log_value``,
         ``log_weight`` (C,) float64, ``log_raster`` (C, 2) int16, ``log_next`` (C,) int32,
-        with ``P = band_height * width`` and C entries (0 without a filter).
+        ``log_channels`` (C, K) float64, with ``P = band_height * width`` and C entries
+        (0 without a filter or channels).
     """
     pixels = band_height * width
     filtering = raster_filter != FILTER_NONE
-    chained = pixels if filtering else 0
+    chained = pixels if filtering or channels else 0
     if log_entries is None:
         log_entries = int(LOG_ENTRIES_PER_PIXEL * pixels)
-    log_entries = log_entries if filtering else 0
+    log_entries = log_entries if chained else 0
     return (
         np.empty((N_FILTER_ACC_ROWS if filtering else N_AVERAGE_ROWS, pixels)),
         np.zeros(pixels, dtype=np.int32),
@@ -98,6 +97,7 @@ def band_buffers(band_height, width, raster_filter, log_entries=None):
         np.empty(log_entries),
         np.empty((log_entries, 2), dtype=np.int16),
         np.empty(log_entries, dtype=np.int32),
+        np.empty((log_entries, channels)),
     )
 
 
@@ -114,21 +114,22 @@ class BandStatePool:
         self._key = None
         self._idle = []
 
-    def take(self, band_height, width, raster_filter, log_entries=0):
+    def take(self, band_height, width, raster_filter, channels=0, log_entries=0):
         """A band state as :func:`band_buffers` allocates it, with at least `log_entries`
         log entries (default capacity if fewer), reused if one is idle."""
-        key = (band_height, width, raster_filter != FILTER_NONE)  # the buffers' layout
+        key = (band_height, width, raster_filter != FILTER_NONE, channels)  # the layout
         with self._lock:
             if key == self._key:
                 for index, buffers in enumerate(self._idle):
                     if buffers[_LOG_VALUE].shape[0] >= log_entries:
                         return self._idle.pop(index)
         default = int(LOG_ENTRIES_PER_PIXEL * band_height * width)
-        return band_buffers(band_height, width, raster_filter, max(log_entries, default))
+        return band_buffers(band_height, width, raster_filter, channels,
+                            max(log_entries, default))
 
-    def give_back(self, buffers, band_height, width, raster_filter):
+    def give_back(self, buffers, band_height, width, raster_filter, channels=0):
         """Keep `buffers` (taken for this geometry) for a later call."""
-        key = (band_height, width, raster_filter != FILTER_NONE)
+        key = (band_height, width, raster_filter != FILTER_NONE, channels)
         with self._lock:
             if key != self._key:
                 self._key, self._idle = key, []

@@ -44,6 +44,12 @@ only the pair's two sums into ``acc`` and sets ``count`` to ``~cell`` (negative;
 and written into ``acc`` and ``span`` first, exactly as it would have been;
 :func:`_finish_band` divides the sums of the pixels still lazy (two candidates of one cell
 cannot conflict).
+
+More values per point (channels: the uncertainty's terms) ride along in the same pass:
+each candidate of a pixel that is not lazy interpolates them with its triangle's weights
+into its log entry, and :func:`_finish_channels` averages them over the candidates the
+value kept, computing a lazy pair again from its cell; both with the very expressions of
+the value, so that a channel holding the values reproduces the image bit for bit.
 """
 
 from __future__ import annotations
@@ -58,7 +64,6 @@ from numba.extending import intrinsic
 
 from transpec3d.raster._average_kernel import pixel_average
 from transpec3d.raster._pixel_state import (
-    FILTER_GIVEN,
     FILTER_MAX,
     FILTER_MIN,
     FILTER_NONE,
@@ -269,16 +274,17 @@ def _barycentric(a0, a1, a2, v0, v1, v2):
 @njit(cache=True, nogil=True)
 def project_bands(grid, positions, v, cell_row_low, cell_row_high, kept_triangles, raster_filter,
                   first_top, band_height, band_step, acc, count, span_buffer, log_head_buffer,
-                  log_tail_buffer, log_value, log_weight, log_raster, log_next, image, counts,
-                  references):
+                  log_tail_buffer, log_value, log_weight, log_raster, log_next, log_channels,
+                  image, counts, channels, channel_images):
     """Project the raster cloud into the bands of rows starting at image rows `first_top`,
     ``first_top + band_step``, … (each `band_height` rows), in place.
 
     Each band is rasterised with the state buffers (from :func:`._pixel_state.band_buffers`,
     `count` all 0, as each band leaves it), its conflicts resolved and its rows of `image`
-    (H, W) float64 and `counts` (H, W) int32 (unless `counts` has no rows) written.
-    `references` (H·W, 2) int16, or no rows, is each pixel's reference raster index (see
-    :func:`_finish_band`). Other parameters are those of :func:`_rasterise_band`.
+    (H, W) float64 and `counts` (H, W) int32 (unless `counts` has no rows) written, and
+    those of `channel_images` (K, H·W) float64: the projections of the values `channels`
+    (K, N) of the points, each averaged over exactly the candidates `image` kept (K may be
+    0; see :func:`_finish_channels`). Other parameters are those of :func:`_rasterise_band`.
 
     Returns
     -------
@@ -288,7 +294,6 @@ def project_bands(grid, positions, v, cell_row_low, cell_row_high, kept_triangle
         buffers.
     """
     height, width = image.shape
-    filtering = raster_filter != FILTER_NONE
     for band_top in range(first_top, height, band_step):
         band_bottom = min(height, band_top + band_height)
         pixels = (band_bottom - band_top) * width
@@ -298,16 +303,19 @@ def project_bands(grid, positions, v, cell_row_low, cell_row_high, kept_triangle
                                    width, band_top, band_bottom, kept_triangles, raster_filter,
                                    acc, count[:pixels], span_buffer[:pixels],
                                    log_head_buffer[:pixels], log_tail_buffer[:pixels],
-                                   log_value, log_weight, log_raster, log_next)
+                                   log_value, log_weight, log_raster, log_next, channels,
+                                   log_channels)
         if log_size > log_value.shape[0]:
             return band_top, log_size
+        if channels.shape[0]:
+            _finish_channels(grid, positions, channels, raster_filter, band_top, width,
+                             count[:pixels], span_buffer[:pixels], log_head_buffer[:pixels],
+                             log_weight, log_raster, log_next, log_channels, channel_images)
         _finish_band(raster_filter, acc, count[:pixels], span_buffer[:pixels],
                      log_head_buffer[:pixels], log_value, log_weight, log_raster, log_next,
                      image[band_top:band_bottom].reshape(-1),
                      counts[band_top:band_bottom].reshape(-1) if counts.shape[0]
-                     else counts.reshape(-1),
-                     references[band_top * width:band_bottom * width]
-                     if references.shape[0] else references)
+                     else counts.reshape(-1))
     return -1, 0
 
 
@@ -321,7 +329,7 @@ def project_bands(grid, positions, v, cell_row_low, cell_row_high, kept_triangle
 def _rasterise_band(
     grid, positions, v, cell_row_low, cell_row_high, height, width, band_top, band_bottom,
     kept_triangles, raster_filter, acc, count, span, log_head, log_tail, log_value, log_weight,
-    log_raster, log_next,
+    log_raster, log_next, channels, log_channels,
 ):
     """Rasterise the 2×2 cells of the raster `grid` (point indices, -1 empty) into a band.
 
@@ -350,13 +358,16 @@ def _rasterise_band(
     acc, count, span : ndarray
         Pixel state of the band (see the module docstring), updated in place.
     log_head, log_tail : ndarray (P,) int32
-        With a reference filter: a pixel's first and last log entry (set from its first
-        logged candidate on).
+        With a reference filter or channels: a pixel's first and last log entry (set from
+        its first logged candidate on).
     log_value, log_weight : ndarray (C,) float64
     log_raster : ndarray (C, 2) int16
     log_next : ndarray (C,) int32
-        With a reference filter, the log: every candidate of a pixel that is not kept
-        lazily, in order (value, weight, raster index, the pixel's next entry).
+        With a reference filter or channels, the log: every candidate of a pixel that is
+        not kept lazily, in order (value, weight, raster index, the pixel's next entry).
+    channels : ndarray (K, N) float64
+        More values of the points (K may be 0), interpolated with each candidate's weights
+        into `log_channels` (C, K).
 
     Returns
     -------
@@ -384,9 +395,13 @@ def _rasterise_band(
     pending_weight = np.empty(6)
     pending_rx = np.empty(6, dtype=np.int64)
     pending_ry = np.empty(6, dtype=np.int64)
+    pending_channels = np.empty((6, channels.shape[0]))
+    triangle_point = np.empty(3, dtype=np.int64)
     log_size = 0
     minimum = raster_filter == FILTER_MIN
     filtering = raster_filter != FILTER_NONE
+    with_channels = channels.shape[0] > 0
+    logging = filtering or with_channels
     drop_triangles = kept_triangles.shape[0] > 0
     cells_per_row = grid.shape[1] - 1
     for cy in range(grid.shape[0] - 1):
@@ -555,11 +570,15 @@ def _rasterise_band(
                         lx3, ly3 = positions[lazy_br, 0], positions[lazy_br, 1]
                         lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3 = _cell_edges(
                             px, py, lx0, ly0, lx1, ly1, lx2, ly2, lx3, ly3)
+                        lazy_orientation = _orientation(lx0, ly0, lx1, ly1, lx2, ly2)
                         (_, value_a, weight_a, slot_a, value_b, weight_b,
                          slot_b) = _ordinary_pair(
-                            lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3,
-                            _orientation(lx0, ly0, lx1, ly1, lx2, ly2), v[lazy_tl],
-                            v[lazy_tr], v[lazy_bl], v[lazy_br])
+                            lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3, lazy_orientation,
+                            v[lazy_tl], v[lazy_tr], v[lazy_bl], v[lazy_br])
+                        if with_channels:
+                            _pair_channels(channels, pending_channels, 0, lf0, lf1, lf2, lf3,
+                                           lg0, lg1, lg2, lg3, lazy_orientation, lazy_tl,
+                                           lazy_tr, lazy_bl, lazy_br)
                         pending_value[0], pending_weight[0] = value_a, weight_a
                         pending_rx[0] = lazy_cx + (slot_a & 1)
                         pending_ry[0] = lazy_cy + (slot_a >> 1)
@@ -583,6 +602,10 @@ def _rasterise_band(
                             pending_weight[pending + 1] = weight_b
                             pending_rx[pending + 1] = cx + (slot_b & 1)
                             pending_ry[pending + 1] = cy + (slot_b >> 1)
+                            if with_channels:
+                                _pair_channels(channels, pending_channels, pending, f0, f1, f2,
+                                               f3, g0, g1, g2, g3, orientation, index_tl,
+                                               index_tr, index_bl, index_br)
                             pending += 2
                     if not found:
                         inside = triangles_on & (
@@ -611,6 +634,18 @@ def _rasterise_band(
                                 continue
                             k = (triangle + vertex) & 3
                             pending_value[pending], pending_weight[pending] = value, weight
+                            if with_channels:
+                                # The triangle's points: slots triangle, triangle + 1, + 2.
+                                for vertex_slot in range(3):
+                                    slot = (triangle + vertex_slot) & 3
+                                    triangle_point[vertex_slot] = (
+                                        grid[cy + (slot >> 1), cx + (slot & 1)] if present == 4
+                                        else grid[corner_ry[slot], corner_rx[slot]])
+                                for channel in range(channels.shape[0]):
+                                    pending_channels[pending, channel] = _candidate(
+                                        d01, d12, d20, channels[channel, triangle_point[0]],
+                                        channels[channel, triangle_point[1]],
+                                        channels[channel, triangle_point[2]])[1]
                             if present == 4:
                                 pending_rx[pending] = cx + (k & 1)
                                 pending_ry[pending] = cy + (k >> 1)
@@ -649,13 +684,18 @@ def _rasterise_band(
                                 span[pixel, HIGH_RX] = max(span[pixel, HIGH_RX], rx)
                                 span[pixel, LOW_RY] = min(span[pixel, LOW_RY], ry)
                                 span[pixel, HIGH_RY] = max(span[pixel, HIGH_RY], ry)
-                            # Logged in the pixel's chain, for _finish_band to filter
-                            # (entries beyond the log's capacity are only counted).
+                        if logging:
+                            # Logged in the pixel's chain, for _finish_band to filter and
+                            # _finish_channels to average (entries beyond the log's
+                            # capacity are only counted).
                             if log_size < log_value.shape[0]:
                                 log_value[log_size] = value
                                 log_weight[log_size] = weight
                                 log_raster[log_size, 0] = rx
                                 log_raster[log_size, 1] = ry
+                                for channel in range(channels.shape[0]):
+                                    log_channels[log_size, channel] = pending_channels[
+                                        candidate, channel]
                                 if n == 0:
                                     log_head[pixel] = log_size
                                 else:
@@ -672,6 +712,19 @@ def _rasterise_band(
 def _inside(d01, d12, d20):
     """1 if the edge signs put the pixel inside or on the triangle (no mixed signs)."""
     return int((min(d01, d12, d20) >= 0.0) | (max(d01, d12, d20) <= 0.0))
+
+
+@njit(cache=True, inline="always")
+def _pair_channels(channels, out, row, f0, f1, f2, f3, g0, g1, g2, g3, orientation, tl, tr, bl,
+                   br):
+    """Each channel's values of :func:`_ordinary_pair`'s two candidates (the cell's corner
+    points `tl`, `tr`, `bl`, `br`) into rows `row` and ``row + 1`` of `out` (6, K)."""
+    for channel in range(channels.shape[0]):
+        (_, value_a, _, _, value_b, _, _) = _ordinary_pair(
+            f0, f1, f2, f3, g0, g1, g2, g3, orientation, channels[channel, tl],
+            channels[channel, tr], channels[channel, bl], channels[channel, br])
+        out[row, channel] = value_a
+        out[row + 1, channel] = value_b
 
 
 @intrinsic
@@ -917,21 +970,16 @@ def _is_ordinary_cell(x0, y0, x1, y1, x2, y2, x3, y3, low_x, high_x, low_y, high
 # The numpy error model: the first loop divides unused sums too, harmlessly.
 @njit(cache=True, error_model="numpy")
 def _finish_band(raster_filter, acc, count, span, log_head, log_value, log_weight, log_raster,
-                 log_next, image, counts, references):
+                 log_next, image, counts):
     """Write the final value of every pixel of the band into `image` (flat, (P,)), its
     candidate count into `counts` (flat, (P,), or empty: not wanted), and clear `count`.
 
     With a reference filter, a pixel holding a candidate more than 1 raster step from its
-    reference (foreground and background meet there) keeps only the candidates within
-    ±1 of it: they are taken from its log chain, in their order, and its count becomes
-    theirs. The other pixels keep all their candidates. `references` (flat, (P, 2) int16,
-    or empty) receives the reference raster index of every pixel with several candidates
-    that are not a lazy pair; with ``FILTER_GIVEN`` it gives them instead (the candidates'
-    raster indices do not depend on the values, so the same pixels keep the same ones).
+    reference (foreground and background meet there, :func:`_is_conflict`) keeps only the
+    candidates within ±1 of it: they are taken from its log chain, in their order, and its
+    count becomes theirs. The other pixels keep all their candidates.
     """
     filtering = raster_filter != FILTER_NONE
-    given = raster_filter == FILTER_GIVEN
-    exporting = references.shape[0] > 0 and not given
     # The pairs kept lazily (most pixels): only their sums are in acc, and their weights
     # (each at least 1/3) never sum to 0. Divided for every pixel, in a loop the compiler
     # vectorises; the loop below overwrites the other pixels.
@@ -946,14 +994,9 @@ def _finish_band(raster_filter, acc, count, span, log_head, log_value, log_weigh
                 counts[pixel] = 2
             continue
         if filtering and n > 1:
-            if given:
-                ref_rx, ref_ry = references[pixel, 0], references[pixel, 1]
-            else:
-                ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
-                if exporting:
-                    references[pixel, 0], references[pixel, 1] = ref_rx, ref_ry
-            if (span[pixel, HIGH_RX] - ref_rx > 1 or ref_rx - span[pixel, LOW_RX] > 1
-                    or span[pixel, HIGH_RY] - ref_ry > 1 or ref_ry - span[pixel, LOW_RY] > 1):
+            ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
+            if _is_conflict(ref_rx, ref_ry, span[pixel, LOW_RX], span[pixel, HIGH_RX],
+                            span[pixel, LOW_RY], span[pixel, HIGH_RY]):
                 kept = 0
                 first_value = sum_weight = sum_weighted_value = 0.0
                 entry = log_head[pixel]
@@ -978,3 +1021,80 @@ def _finish_band(raster_filter, acc, count, span, log_head, log_value, log_weigh
             counts[pixel] = n
         image[pixel] = pixel_average(n, acc[FIRST_VALUE, pixel], acc[SUM_WEIGHT, pixel],
                                      acc[SUM_WEIGHTED_VALUE, pixel])
+
+
+@njit(cache=True, inline="always")
+def _is_conflict(ref_rx, ref_ry, low_rx, high_rx, low_ry, high_ry):
+    """Does a pixel hold a candidate more than 1 raster step from its reference, given the
+    range of its candidates' raster indices? (Scalars: no reference counting per pixel.)"""
+    return (high_rx - ref_rx > 1 or ref_rx - low_rx > 1 or high_ry - ref_ry > 1
+            or ref_ry - low_ry > 1)
+
+
+# As _rasterise_band, so that the pairs are computed again bit for bit.
+@njit(cache=True, fastmath={"nnan", "nsz"}, error_model="numpy")
+def _finish_channels(grid, positions, channels, raster_filter, band_top, width, count, span,
+                     log_head, log_weight, log_raster, log_next, log_channels, channel_images):
+    """Write every channel's value of every pixel of the band into `channel_images`
+    (K, H·W), averaged over the candidates :func:`_finish_band` keeps for the pixel's value,
+    with their weights and in their order; NaN where the value has none. Call it before
+    :func:`_finish_band`, which clears `count`.
+
+    A pair kept lazily (``count`` ``~cell``) is computed again from its cell; the other
+    pixels' candidates are in their log chains (`log_channels`, (C, K): each candidate's
+    channel values, interpolated like its value). The other parameters are those of
+    :func:`_rasterise_band`.
+    """
+    filtering = raster_filter != FILTER_NONE
+    cells_per_row = grid.shape[1] - 1
+    offset = band_top * width
+    for pixel in range(count.shape[0]):
+        n = count[pixel]
+        out = offset + pixel
+        if n == 0:
+            for channel in range(channels.shape[0]):
+                channel_images[channel, out] = np.nan
+        elif n < 0:
+            cy, cx = divmod(~n, cells_per_row)
+            tl, tr = grid[cy, cx], grid[cy, cx + 1]
+            bl, br = grid[cy + 1, cx], grid[cy + 1, cx + 1]
+            x0, y0 = positions[tl, 0], positions[tl, 1]
+            x1, y1 = positions[tr, 0], positions[tr, 1]
+            x2, y2 = positions[bl, 0], positions[bl, 1]
+            x3, y3 = positions[br, 0], positions[br, 1]
+            f0, f1, f2, f3, g0, g1, g2, g3 = _cell_edges(
+                float(pixel % width), float(band_top + pixel // width), x0, y0, x1, y1, x2,
+                y2, x3, y3)
+            orientation = _orientation(x0, y0, x1, y1, x2, y2)
+            for channel in range(channels.shape[0]):
+                (_, value_a, weight_a, _, value_b, weight_b, _) = _ordinary_pair(
+                    f0, f1, f2, f3, g0, g1, g2, g3, orientation, channels[channel, tl],
+                    channels[channel, tr], channels[channel, bl], channels[channel, br])
+                channel_images[channel, out] = ((weight_a * value_a + weight_b * value_b)
+                                                / (weight_a + weight_b))
+        else:
+            selective = False
+            ref_rx = ref_ry = 0
+            if filtering and n > 1:  # (span has rows only with a filter)
+                ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
+                selective = _is_conflict(ref_rx, ref_ry, span[pixel, LOW_RX],
+                                         span[pixel, HIGH_RX], span[pixel, LOW_RY],
+                                         span[pixel, HIGH_RY])
+            for channel in range(channels.shape[0]):
+                kept = 0
+                first_value = sum_weight = sum_weighted_value = 0.0
+                entry = log_head[pixel]
+                for _ in range(n):
+                    if not selective or (abs(log_raster[entry, 0] - ref_rx) <= 1
+                                         and abs(log_raster[entry, 1] - ref_ry) <= 1):
+                        value, weight = log_channels[entry, channel], log_weight[entry]
+                        if kept == 0:
+                            first_value, sum_weight = value, weight
+                            sum_weighted_value = weight * value
+                        else:
+                            sum_weight += weight
+                            sum_weighted_value += weight * value
+                        kept += 1
+                    entry = log_next[entry]
+                channel_images[channel, out] = pixel_average(kept, first_value, sum_weight,
+                                                             sum_weighted_value)

@@ -28,7 +28,6 @@ from transpec3d.errors import TranspecError
 from transpec3d.raster._aot import tmrp_kernels
 from transpec3d.raster._checks import check_points, check_shape
 from transpec3d.raster._pixel_state import (
-    FILTER_GIVEN,
     FILTER_MAX,
     FILTER_MIN,
     FILTER_NONE,
@@ -148,9 +147,9 @@ def tmrp(
     of time (:mod:`._aot`); without that, its first call ever compiles it with numba's JIT
     (about 20 s) and caches the machine code beside the module.
 
-    Each extra value takes one more projection of the same candidates (the filter's choice
-    of the value projection is passed on), the variance four (see
-    :func:`_squared_weight_average`); it is exact
+    The extra values and the variance's four parts (see :func:`_class_deviations`) are
+    channels of the same projection: each candidate interpolates them with its weights, and
+    each pixel averages those of the candidates its value keeps. The variance is exact
     for the pixels whose candidates come from one raster cell (most of them) and an upper
     bound for those with candidates of several cells.
 
@@ -181,62 +180,60 @@ def tmrp(
                                    relative_value_jump)
 
     filter_code = {"none": FILTER_NONE, "min": FILTER_MIN, "max": FILTER_MAX}[raster_filter]
+    channels = _companion_channels(positions, grid, extra_values, point_variances)
     image = np.empty((height, width))
     counts = np.empty((height if return_counts else 0, width), dtype=np.int32)
-    companions = extra_values is not None or point_variances is not None
-    references = np.empty((height * width if companions and filter_code != FILTER_NONE
-                           else 0, 2), dtype=np.int16)
+    channel_images = np.empty((len(channels), height, width))
     _project_bands(grid, positions, values, cell_row_low, cell_row_high, kept, filter_code,
-                   image, counts, references)
+                   image, counts, channels, channel_images)
     outputs = (image,) + ((counts,) if return_counts else ())
-    if not companions:
-        return image if len(outputs) == 1 else outputs
-    given = FILTER_NONE if filter_code == FILTER_NONE else FILTER_GIVEN
+    parts = channel_images[len(channels) - 4:] if point_variances is not None else None
+    if extra_values is not None:
+        outputs += (channel_images[:len(channels) - (0 if parts is None else 4)],)
+    if parts is not None:
+        variance = parts[0] * parts[0]
+        for part in parts[1:]:
+            variance += part * part
+        outputs += (variance,)
+    return image if len(outputs) == 1 else outputs
 
-    def project_alike(other_values):
-        # The kernel reads references (given) and never writes counts (no rows).
-        other = np.empty((height, width))
-        _project_bands(grid, positions, other_values, cell_row_low, cell_row_high, kept,
-                       given, other, counts[:0], references)
-        return other
 
+def _companion_channels(positions, grid, extra_values, point_variances):
+    """The values (K, N) projected beside the points' values: the rows of `extra_values`,
+    then, with `point_variances`, their four :func:`_class_deviations` (checked: finite,
+    variances >= 0)."""
+    rows = []
     if extra_values is not None:
         extra = np.asarray(extra_values, dtype=np.float64)
         if extra.ndim != 2:
-            raise TranspecError(f"extra values must have shape (K, {len(values)}), got "
+            raise TranspecError(f"extra values must have shape (K, {len(positions)}), got "
                                 f"{extra.shape}")
-        outputs += (np.stack([project_alike(check_points(positions, row)[1])
-                              for row in extra]) if len(extra) else
-                    np.empty((0, height, width)),)
+        rows += [check_points(positions, row)[1] for row in extra]
     if point_variances is not None:
         _, point_variances = check_points(positions, point_variances)
         if (point_variances < 0).any():
             raise TranspecError("point variances must be >= 0")
-        outputs += (_squared_weight_average(grid, point_variances, project_alike),)
-    return outputs
+        rows += list(_class_deviations(grid, point_variances))
+    return np.stack(rows) if rows else np.empty((0, len(positions)))
 
 
-def _squared_weight_average(grid, point_variances, project_alike):
-    """``Σ cᵢ² σᵢ²`` per pixel (H, W) over the candidates the value projection kept.
+def _class_deviations(grid, point_variances):
+    """``σᵢ`` of the points of each of the four corner classes (4, N), 0 for the others.
 
     A pixel's value is linear in the point values, ``Σ cᵢ vᵢ``, but TMRP averages them
     linearly, so the squares are taken per class of points: the four corners of a raster
     cell have distinct classes ``(rx mod 2) + 2 (ry mod 2)``, so projecting ``σᵢ`` of one
     class (0 for the others) gives ``cᵢ σᵢ`` of that corner of the pixel's cell, and the
-    squares of the four projections add up to the variance. Candidates of several cells
-    may hold two points of one class: their terms then add before squaring (an upper bound,
-    as the terms are >= 0). `project_alike` projects values of the points with the candidates of
-    the value projection.
+    squares of the four projections add up to the variance ``Σ cᵢ² σᵢ²``. Candidates of
+    several cells may hold two points of one class: their terms then add before squaring
+    (an upper bound, as the terms are >= 0).
     """
     rows, columns = np.nonzero(grid >= 0)
     point_class = np.empty(len(point_variances), dtype=np.int8)
     point_class[grid[rows, columns]] = (columns & 1) + 2 * (rows & 1)
     deviations = np.sqrt(point_variances)
-    variance = None
-    for corner_class in range(4):
-        part = project_alike(np.where(point_class == corner_class, deviations, 0.0))
-        variance = part * part if variance is None else variance + part * part
-    return variance
+    return np.stack([np.where(point_class == corner_class, deviations, 0.0)
+                     for corner_class in range(4)])
 
 
 def _checked_kept_cells(kept_cells, grid_shape, discontinuity, max_value_jump,
@@ -371,10 +368,9 @@ def _shifted_to_int32(index):
 
 
 def _project_bands(grid, positions, values, cell_row_low, cell_row_high, kept, filter_code,
-                   image, counts, references):
-    """Run the band kernel over all bands of `image` and `counts`, on several threads
-    (`references`: each pixel's reference raster index, written or, with ``FILTER_GIVEN``,
-    read; or no rows).
+                   image, counts, channels, channel_images):
+    """Run the band kernel over all bands of `image`, `counts` and `channel_images` (the
+    projections (K, H, W) of the values `channels` (K, N)), on several threads.
 
     Each worker takes the next band not yet taken until none is left (a worker that the
     machine's other processes slow down takes fewer), with one band's state for all of
@@ -388,20 +384,23 @@ def _project_bands(grid, positions, values, cell_row_low, cell_row_high, kept, f
     kernels = tmrp_kernels()
     band_tops = iter(range(0, height, band_height))  # next() is atomic under the GIL
 
+    flat_channel_images = channel_images.reshape(len(channels), height * width)
+
     def run_worker(_):
-        buffers = _BAND_STATES.take(band_height, width, filter_code)
+        buffers = _BAND_STATES.take(band_height, width, filter_code, len(channels))
         for top in band_tops:
             while True:
                 _, needed = kernels.project_bands(
                     grid, positions, values, cell_row_low, cell_row_high, kept,
                     filter_code, top, band_height, height, *buffers, image, counts,
-                    references)
+                    channels, flat_channel_images)
                 if not needed:
                     break
                 # The band's candidate log ran full (folds piling many cells onto few
                 # pixels): it is redone with a larger one.
-                buffers = _BAND_STATES.take(band_height, width, filter_code, 2 * needed)
-        _BAND_STATES.give_back(buffers, band_height, width, filter_code)
+                buffers = _BAND_STATES.take(band_height, width, filter_code, len(channels),
+                                            2 * needed)
+        _BAND_STATES.give_back(buffers, band_height, width, filter_code, len(channels))
 
     _in_threads(threads, run_worker)
 
