@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 import synthetic_capture as sc
 
-from transpec3d.capture.check import check_capture, pinhole_residuals
+from transpec3d.capture.check import check_capture, pinhole_residuals, refuse_errors
+from transpec3d.capture.scenes import scene_jobs
 from transpec3d.cli import main
 from transpec3d.dataset.materials import MATERIAL_KINDS
 from transpec3d.io.image import write_image
@@ -118,6 +119,12 @@ def _shuffled_raster(columns):
     return columns
 
 
+def _truncate(path, count):
+    """Cut the last `count` bytes off `path` (a negative count appends zero bytes)."""
+    data = path.read_bytes()
+    path.write_bytes(data[:-count] if count > 0 else data + bytes(-count))
+
+
 def _image(height, width):
     return np.zeros((height, width), np.uint8)
 
@@ -188,6 +195,11 @@ ERROR_FAULTS = {
     "raster not a pinhole view": (lambda c: _edit_ply(c / SCENE1 / "sensor1.ply",
                                                       _shuffled_raster),
                                   f"{SCENE1}/sensor1.ply", "not a pinhole view of the points"),
+    # check reads the header and the size; annotate the data, with the same reader
+    "sensor2 cloud truncated": (lambda c: _truncate(c / SCENE0 / "sensor2_cloud.ply", 5),
+                                f"{SCENE0}/sensor2_cloud.ply", "truncated PLY data"),
+    "sensor2 cloud too long": (lambda c: _truncate(c / SCENE0 / "sensor2_cloud.ply", -12),
+                               f"{SCENE0}/sensor2_cloud.ply", "12 bytes after the last element"),
     "right image missing": (lambda c: (c / SCENE0 / "sensor2" / "right_01.png").unlink(),
                             f"{SCENE0}/sensor2/right_01.png", "sensor2 image missing"),
     "left and right sizes differ": (lambda c: write_image(
@@ -254,6 +266,14 @@ def test_a_sound_capture_has_no_problem(sound, capsys):
     assert check_capture(capture, rig_path, known_materials=MATERIAL_KINDS) == []
     status, captured = run_check(capsys, capture, rig_path)
     assert status == 0 and "0 error(s), 0 warning(s)" in captured.out
+
+
+def test_the_scenes_annotate_gets_from_the_check_are_the_capture_s(sound):
+    capture, rig_path = sound
+    sound_capture = refuse_errors(capture, rig_path, known_materials=MATERIAL_KINDS,
+                                  purpose="annotate")
+    assert sound_capture.warnings == []
+    assert sound_capture.jobs == scene_jobs(capture) and len(sound_capture.jobs) == 3
 
 
 def test_there_are_enough_broken_captures():

@@ -41,7 +41,8 @@ def check_sensor1(findings: Findings, path: Path, rig) -> None:
     points = np.column_stack([columns[k] for k in ("x", "y", "z")])
     index = np.column_stack([columns["raster_x"], columns["raster_y"]]).astype(np.int64,
                                                                               copy=False)
-    finite = np.all(np.isfinite(points), axis=1)
+    # column by column: a tenth of the time of all(axis=1) over rows of three
+    finite = np.logical_and.reduce([np.isfinite(columns[k]) for k in ("x", "y", "z")])
     if not finite.all():
         findings.add(ERROR, path, None, f"{np.count_nonzero(~finite)} points are NaN or inf",
                      "leave out the vertices of cells without a measurement")
@@ -142,7 +143,9 @@ def pinhole_residuals(points: np.ndarray, index: np.ndarray, *,
     True
     """
     if len(points) > max_points:
-        keep = np.random.default_rng(seed).choice(len(points), max_points, replace=False)
+        # sorted: gathering in file order is twice as fast as in random order
+        keep = np.sort(np.random.default_rng(seed).choice(len(points), max_points,
+                                                          replace=False))
         points, index = points[keep], index[keep]
     points, index = np.asarray(points, float), np.asarray(index, float)
     in_front = points[:, 2] > 0

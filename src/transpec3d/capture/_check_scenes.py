@@ -20,19 +20,27 @@ from transpec3d.capture._check_keys import (
 )
 from transpec3d.capture._findings import ERROR, WARNING, Findings, extra_files
 from transpec3d.capture.scenes import jobs_of_scene
-from transpec3d.io.ply import read_ply
+from transpec3d.io.ply import check_ply
 from transpec3d.io.yamlio import load_yaml
 
 #: sensor2 looks at the side sensor1 scanned only within this of the rig's Δα (degrees).
 MAX_TURN_FROM_DELTA_ALPHA_DEG = 90.0
 
 
-def check_scenes(findings: Findings, rig, known_materials: set) -> None:
+def check_scenes(findings: Findings, rig, known_materials: set) -> list:
+    """Record the problems of ``scenes/`` in `findings`.
+
+    Returns
+    -------
+    list of SceneJob
+        The data-set scenes of the scene folders whose scene.yaml could be read, sorted by id:
+        without errors, those :func:`transpec3d.capture.scenes.scene_jobs` gives.
+    """
     scenes = findings.root / layout.SCENES_DIR
     if not scenes.is_dir():
         findings.add(ERROR, scenes, None, "no scenes folder in the capture",
                      "add scenes/<id>/scene.yaml, sensor1.ply and sensor2/")
-        return
+        return []
     folders = sorted(p for p in scenes.iterdir() if p.is_dir())
     if not folders:
         findings.add(ERROR, scenes, None, "the capture has no scenes",
@@ -55,11 +63,12 @@ def check_scenes(findings: Findings, rig, known_materials: set) -> None:
         for own, jobs in pool.map(one_scene, [f for f in folders if not f.name.startswith(".")]):
             findings.problems.extend(own.problems)
             for job in jobs:
-                ids.setdefault(job.scene_id, []).append(job.source_id)
-    for scene_id, sources in ids.items():
-        if len(sources) > 1:
+                ids.setdefault(job.scene_id, []).append(job)
+    for scene_id, jobs in ids.items():
+        if len(jobs) > 1:
             findings.add(ERROR, scenes, None, f"two captures make the data-set scene "
                                               f"{scene_id!r}", "rename one scene folder")
+    return [jobs[0] for _, jobs in sorted(ids.items())]
 
 
 _IMAGE_NAME = re.compile(r"(left|right)_(\d{2})\.png")
@@ -77,7 +86,7 @@ def _check_scene(findings: Findings, folder: Path, rig, known_materials: set) ->
     for i, item in enumerate(config.get("captures") or []
                              if isinstance(config.get("captures"), list) else []):
         check_keys(findings, item, CAPTURE_ENTRY_KEYS, path, f"captures[{i}]")
-    jobs = findings.attempt(jobs_of_scene, folder,
+    jobs = findings.attempt(jobs_of_scene, folder, config,
                             hint="see docs/design.md §6.1 for scene.yaml's keys")
     if jobs is None:  # the files scene.yaml does not name can still be checked
         check_sensor1(findings, folder / layout.SENSOR1_CLOUD, rig)
@@ -96,7 +105,8 @@ def _check_scene(findings: Findings, folder: Path, rig, known_materials: set) ->
             if name is not None:
                 used.add(name)
         if job.sensor2_cloud is not None and (folder / job.sensor2_cloud).is_file():
-            findings.attempt(read_ply, folder / job.sensor2_cloud, properties=["x", "y", "z"],
+            # header and size: the task reads the data itself, with the same reader
+            findings.attempt(check_ply, folder / job.sensor2_cloud, properties=["x", "y", "z"],
                              hint="sensor2's cloud: x y z in mm, frame s")
         if rig is not None:
             _check_table_angle(findings, path, job, rig)

@@ -16,6 +16,7 @@ The checks live by what they read: :mod:`._check_keys` (the YAML keys), :mod:`._
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 from transpec3d.capture import layout
@@ -29,8 +30,8 @@ from transpec3d.errors import InputError, TranspecError
 from transpec3d.io.yamlio import load_yaml
 from transpec3d.rig.rigfile import load_rig
 
-__all__ = ["ERROR", "PURPOSES", "WARNING", "CaptureProblems", "Problem", "check_capture",
-           "errors_of", "pinhole_residuals", "refuse_errors"]
+__all__ = ["ERROR", "PURPOSES", "WARNING", "CaptureProblems", "Problem", "SoundCapture",
+           "check_capture", "errors_of", "pinhole_residuals", "refuse_errors"]
 
 #: What the checks are for: ``check`` (everything; missing calibration inputs are warnings),
 #: ``annotate`` (capture.yaml, scenes, rig), ``calibrate`` (capture.yaml, calibration/).
@@ -74,6 +75,11 @@ def check_capture(capture_dir: str | os.PathLike, rig_path: str | os.PathLike | 
     >>> check_capture(root, known_materials=["glass"], purpose="annotate")[-1].hint
     'did you mean background?'
     """
+    return _examine(capture_dir, rig_path, known_materials, purpose)[0]
+
+
+def _examine(capture_dir, rig_path, known_materials, purpose: str) -> tuple[list, list]:
+    """:func:`check_capture`'s problems and the scene jobs the checks read on the way."""
     if purpose not in PURPOSES:
         raise TranspecError(f"purpose: expected one of {', '.join(PURPOSES)}, got {purpose!r}")
     findings = Findings(Path(capture_dir))
@@ -81,7 +87,7 @@ def check_capture(capture_dir: str | os.PathLike, rig_path: str | os.PathLike | 
     if not root.is_dir():
         findings.attempt(read_capture_settings, root,
                          hint="give the capture directory, the folder of capture.yaml")
-        return findings.sorted()
+        return findings.sorted(), []
     rig = None
     if rig_path is not None:
         rig = findings.attempt(load_rig, rig_path, hint="write it with transpec3d calibrate")
@@ -91,10 +97,9 @@ def check_capture(capture_dir: str | os.PathLike, rig_path: str | os.PathLike | 
         started = calibration_started(root / layout.CALIBRATION_DIR)
         check_calibration(findings, settings,
                           ERROR if purpose == "calibrate" or started else WARNING)
-    if purpose != "calibrate":
-        check_scenes(findings, rig, set(known_materials))
+    jobs = [] if purpose == "calibrate" else check_scenes(findings, rig, set(known_materials))
     _check_top_level(findings)
-    return findings.sorted()
+    return findings.sorted(), jobs
 
 
 def errors_of(problems) -> list[Problem]:
@@ -119,19 +124,43 @@ class CaptureProblems(InputError):
                                f"(transpec3d check lists the warnings too):\n{lines}")
 
 
-def refuse_errors(capture_dir, rig_path=None, *, known_materials, purpose: str) -> list[Problem]:
+@dataclass(frozen=True)
+class SoundCapture:
+    """A capture that :func:`refuse_errors` let through.
+
+    Attributes
+    ----------
+    warnings : list of Problem
+    jobs : list of SceneJob
+        Its data-set scenes sorted by id, as :func:`transpec3d.capture.scenes.scene_jobs`
+        gives them (from the scene.yaml files the checks read; empty for ``calibrate``).
+    """
+
+    warnings: list
+    jobs: list
+
+
+def refuse_errors(capture_dir, rig_path=None, *, known_materials, purpose: str) -> SoundCapture:
     """:func:`check_capture`, raising :class:`CaptureProblems` when it finds an error.
 
     Returns
     -------
-    list of Problem
-        The warnings.
+    SoundCapture
+        The warnings and the scenes.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> refuse_errors(tempfile.mkdtemp(), known_materials=[], purpose="annotate")
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    transpec3d.capture.check.CaptureProblems: ...: 2 errors, nothing was written ...
     """
-    problems = check_capture(capture_dir, rig_path, known_materials=known_materials,
-                             purpose=purpose)
+    problems, jobs = _examine(capture_dir, rig_path, known_materials, purpose)
     if errors_of(problems):
         raise CaptureProblems(capture_dir, errors_of(problems))
-    return problems
+    return SoundCapture(warnings=problems, jobs=jobs)
 
 
 def _check_sensor1_material_kinds(findings: Findings, settings, rig, rig_path, known: set):

@@ -118,8 +118,9 @@ def scene_jobs(capture_dir: str | os.PathLike) -> list[SceneJob]:
     return sorted(jobs, key=lambda job: job.scene_id)
 
 
-def jobs_of_scene(folder: Path) -> list[SceneJob]:
-    """The data-set scenes of one capture scene folder (see :func:`scene_jobs`).
+def jobs_of_scene(folder: Path, config: dict | None = None) -> list[SceneJob]:
+    """The data-set scenes of one capture scene folder (see :func:`scene_jobs`); `config` is
+    its ``scene.yaml`` when the caller has loaded it already (read here otherwise).
 
     Raises
     ------
@@ -127,7 +128,8 @@ def jobs_of_scene(folder: Path) -> list[SceneJob]:
         A missing or malformed ``scene.yaml``, naming it and the key.
     """
     path = folder / SCENE_FILE
-    config = load_yaml(path)
+    if config is None:
+        config = load_yaml(path)
     objects = config.get("objects") or []
     if not isinstance(objects, list) or not all(isinstance(o, dict) and "id" in o for o in objects):
         raise InputError(path, "objects: expected a list of mappings with at least an id")

@@ -16,18 +16,8 @@ from transpec3d.io._ply_format import ENDIAN, Element, Header, PlyError
 
 def read_binary(path: str, file, header: Header, target: Element) -> dict[str, np.ndarray]:
     endian = ENDIAN[header.fmt]
-    size = os.fstat(file.fileno()).st_size
-    if not any(e.has_lists for e in header.elements):
-        # The hot path: every row has a fixed size, so offsets are known without reading.
-        offset = header.data_offset
-        for element in header.elements:
-            if element is target:
-                break
-            offset += element.count * element.record_dtype(endian).itemsize
-        expected = header.data_offset + sum(
-            e.count * e.record_dtype(endian).itemsize for e in header.elements
-        )
-        _check_size(path, size, expected)
+    offset = fixed_rows_offset(path, file, header, target)
+    if offset is not None:
         file.seek(offset)
         record = np.fromfile(file, target.record_dtype(endian), target.count)
         return _native_columns(record)
@@ -42,6 +32,26 @@ def read_binary(path: str, file, header: Header, target: Element) -> dict[str, n
             columns = read
     _check_size(path, len(buffer), offset)
     return columns
+
+
+def fixed_rows_offset(path: str, file, header: Header, target: Element) -> int | None:
+    """Where `target`'s rows start in a binary PLY `file` whose rows all have a fixed size,
+    the file's size checked against the header's counts (PlyError when the data is truncated
+    or longer); None when some element has list properties (only walking the data tells)."""
+    if any(e.has_lists for e in header.elements):
+        return None
+    # The hot path: every row has a fixed size, so offsets are known without reading.
+    endian = ENDIAN[header.fmt]
+    offset = header.data_offset
+    for element in header.elements:
+        if element is target:
+            break
+        offset += element.count * element.record_dtype(endian).itemsize
+    expected = header.data_offset + sum(
+        e.count * e.record_dtype(endian).itemsize for e in header.elements
+    )
+    _check_size(path, os.fstat(file.fileno()).st_size, expected)
+    return offset
 
 
 def _check_size(path: str, size: int, expected: int) -> None:

@@ -16,7 +16,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from transpec3d.io._ply_body import read_ascii, read_binary
+from transpec3d.io._ply_body import fixed_rows_offset, read_ascii, read_binary
 from transpec3d.io._ply_format import (
     ENDIAN,
     FORMATS,
@@ -29,7 +29,7 @@ from transpec3d.io._ply_format import (
 from transpec3d.io._reading import open_errors
 from transpec3d.io.atomic import atomic_path
 
-__all__ = ["FORMATS", "PlyError", "read_ply", "write_ply"]
+__all__ = ["FORMATS", "PlyError", "check_ply", "read_ply", "write_ply"]
 
 _ASCII_FORMAT = {"f4": "%.9g", "f8": "%.17g"}  # enough digits to round-trip exactly
 
@@ -61,6 +61,37 @@ def read_ply(
         Missing or empty file, not PLY, bad header line, unknown type, missing element or
         property, truncated data or element counts that do not match the data.
     """
+    return _read_ply(path, element, properties, data=True)
+
+
+def check_ply(
+    path: str | os.PathLike, element="vertex", properties: Iterable[str] | None = None
+) -> None:
+    """Raise the :class:`PlyError` that :func:`read_ply` would raise, reading no data whose
+    size follows from the header (binary rows of fixed size); ascii data and rows with lists
+    are read.
+
+    For a file that a later step reads whole anyway: its header and size now, at a fraction
+    of the cost.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "cloud.ply")
+    >>> write_ply(path, {"x": np.zeros(3), "y": np.zeros(3), "z": np.ones(3)})
+    >>> check_ply(path, properties=["x", "y", "z"])
+    >>> with open(path, "r+b") as file:
+    ...     _ = file.truncate(os.path.getsize(path) - 1)
+    >>> check_ply(path)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    transpec3d.io._ply_format.PlyError: ...cloud.ply: truncated PLY data: ...
+    """
+    _read_ply(path, element, properties, data=False)
+
+
+def _read_ply(path, element, properties, *, data: bool) -> dict[str, np.ndarray] | None:
+    """:func:`read_ply`; with ``data=False`` None where :func:`check_ply` may stop early."""
     path = os.fspath(path)
     if isinstance(properties, str):
         properties = [properties]
@@ -72,6 +103,8 @@ def read_ply(
             if header.fmt == "ascii":
                 file.seek(header.data_offset)
                 columns = read_ascii(path, file.read(), header, target)
+            elif not data and fixed_rows_offset(path, file, header, target) is not None:
+                return None
             else:
                 columns = read_binary(path, file, header, target)
     except PermissionError:

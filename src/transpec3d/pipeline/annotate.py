@@ -34,7 +34,7 @@ from transpec3d.annotate.scene import annotate_scene
 from transpec3d.annotate.scene_files import write_scene_outputs
 from transpec3d.annotate.uncertainty import uncertainty_summary
 from transpec3d.capture.scene import read_scene
-from transpec3d.capture.scenes import SceneJob, scene_jobs
+from transpec3d.capture.scenes import SceneJob
 from transpec3d.capture.settings import CaptureSettings, read_capture_settings
 from transpec3d.dataset.layout import CLOUD_FILES, Manifest, SceneEntry, scene_dir, sha256_file
 from transpec3d.errors import InputError, OutputError, ParameterError
@@ -160,13 +160,12 @@ def annotate_capture(capture_dir, rig_path, out_dir, params: AnnotateParams | No
                                         "(its workers are the scheduler's)")
     workers = worker_count(workers)
     refuse_unusable_scheduler(scheduler)
-    refuse_unsound_capture(capture_dir, rig_path, purpose="annotate")
+    jobs = refuse_unsound_capture(capture_dir, rig_path, purpose="annotate").jobs
     settings = read_capture_settings(capture_dir, background)
     rig_path = Path(rig_path)
     rig = load_rig(rig_path)
     if settings.camera3 is not None and rig.camera3 is None:
         rig = replace(rig, camera3=settings.camera3)
-    jobs = scene_jobs(settings.root)
     class_root = None if class_masks is None else Path(class_masks)
     if class_root is not None and not class_root.is_dir():
         raise InputError(class_root, "class-mask folder not found")

@@ -7,7 +7,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from transpec3d.capture.check import ERROR, Problem, check_capture, refuse_errors
+from transpec3d.capture.check import ERROR, Problem, SoundCapture, check_capture, refuse_errors
 from transpec3d.dataset.materials import MATERIAL_KINDS
 
 
@@ -55,13 +55,13 @@ def check_capture_dir(capture_dir: str | os.PathLike,
     return CheckResult(check_capture(capture_dir, rig_path, known_materials=MATERIAL_KINDS))
 
 
-def refuse_unsound_capture(capture_dir, rig_path=None, *, purpose: str) -> list[Problem]:
+def refuse_unsound_capture(capture_dir, rig_path=None, *, purpose: str) -> SoundCapture:
     """Run the checks of `purpose` (``annotate`` or ``calibrate``) before it writes anything.
 
     Returns
     -------
-    list of Problem
-        The warnings.
+    SoundCapture
+        The warnings, and the scenes to annotate.
 
     Raises
     ------
