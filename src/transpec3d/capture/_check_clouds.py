@@ -38,41 +38,41 @@ def check_sensor1(findings: Findings, path: Path, rig) -> None:
             findings.add(ERROR, path, name, f"is {columns[name].dtype}",
                          "write float32 or float64 (mm)" if kinds == "f" else
                          "write an integer type (int32): raster indices are whole cells")
-    points = np.column_stack([columns[k] for k in ("x", "y", "z")])
-    index = np.column_stack([columns["raster_x"], columns["raster_y"]]).astype(np.int64,
-                                                                              copy=False)
-    # column by column: a tenth of the time of all(axis=1) over rows of three
+    # column by column, never as rows of three: a tenth of the time
     finite = np.logical_and.reduce([np.isfinite(columns[k]) for k in ("x", "y", "z")])
     if not finite.all():
         findings.add(ERROR, path, None, f"{np.count_nonzero(~finite)} points are NaN or inf",
                      "leave out the vertices of cells without a measurement")
-        points, index = points[finite], index[finite]
-    _check_raster(findings, path, points, index, rig)
+        columns = {name: values[finite] for name, values in columns.items()}
+    _check_raster(findings, path, columns, rig)
 
 
-def _check_raster(findings: Findings, path: Path, points, index, rig) -> None:
-    if len(index) == 0:
+def _check_raster(findings: Findings, path: Path, columns: dict, rig) -> None:
+    rx, ry = (columns[name].astype(np.int64, copy=False) for name in ("raster_x", "raster_y"))
+    if len(rx) == 0:
         findings.add(ERROR, path, None, "holds no points", "rescan the scene")
         return
-    if index.min() < 0:
+    if min(rx.min(), ry.min()) < 0:
         findings.add(ERROR, path, "raster_x/raster_y",
-                     f"{np.count_nonzero(np.any(index < 0, axis=1))} raster indices are "
+                     f"{np.count_nonzero((rx < 0) | (ry < 0))} raster indices are "
                      "negative", "indices count the raster's columns and rows from 0")
     sensor1 = None if rig is None else rig.sensor1
     if sensor1 is not None:
         width, height = sensor1.raster_size
-        outside = (index[:, 0] >= width) | (index[:, 1] >= height)
+        outside = (rx >= width) | (ry >= height)
         if outside.any():
             findings.add(ERROR, path, "raster_x/raster_y",
                          f"{np.count_nonzero(outside)} raster indices beyond the rig's "
                          f"sensor1 raster {width}x{height}", "check raster_x against raster_y")
-    points_shared, cells, example = _shared_cells(index)
+    points_shared, cells, example = _shared_cells(rx, ry)
     if cells:
         findings.add(ERROR, path, "raster_x/raster_y",
                      f"{points_shared} points share {cells} raster cells (e.g. {example})",
                      "one point per raster cell: the cell sensor1 measured it in")
-    if len(index) >= 6:
-        residual = pinhole_residuals(points, index)
+    if len(rx) >= 6:
+        sample = _fit_sample(len(rx))  # only the points of the fit are gathered into rows
+        residual = pinhole_residuals(np.column_stack([columns[k][sample] for k in "xyz"]),
+                                     np.column_stack([rx[sample], ry[sample]]))
         median = float(np.median(residual))
         if median > PINHOLE_ERROR_PX:
             findings.add(ERROR, path, "raster_x/raster_y",
@@ -81,8 +81,8 @@ def _check_raster(findings: Findings, path: Path, points, index, rig) -> None:
                          "raster_x, raster_y must be sensor1's pixel of each point")
 
 
-def _shared_cells(index: np.ndarray):
-    """Raster cells of `index` (N, 2) that hold more than one point.
+def _shared_cells(rx: np.ndarray, ry: np.ndarray):
+    """Raster cells of the indices `rx`, `ry` (N,) int64 that hold more than one point.
 
     Returns
     -------
@@ -91,10 +91,10 @@ def _shared_cells(index: np.ndarray):
     example : list of int or None
         One such cell ``[x, y]``.
     """
-    low = np.array([index[:, 0].min(), index[:, 1].min()], dtype=np.int64)
-    span = np.int64(index[:, 0].max()) - low[0] + 1
-    keys = (index[:, 1] - low[1]) * span + (index[:, 0] - low[0])
-    if (np.int64(index[:, 1].max()) - low[1] + 1) * span <= 4 * len(index) + (1 << 22):
+    low = np.array([rx.min(), ry.min()], dtype=np.int64)
+    span = np.int64(rx.max()) - low[0] + 1
+    keys = (ry - low[1]) * span + (rx - low[0])
+    if (np.int64(ry.max()) - low[1] + 1) * span <= 4 * len(rx) + (1 << 22):
         counts = np.bincount(keys)  # a dense raster: counting beats sorting tenfold
         cells = np.flatnonzero(counts > 1)
         shared = counts[cells]
@@ -142,11 +142,8 @@ def pinhole_residuals(points: np.ndarray, index: np.ndarray, *,
     >>> float(np.median(pinhole_residuals(points, rng.permutation(index)))) > 10
     True
     """
-    if len(points) > max_points:
-        # sorted: gathering in file order is twice as fast as in random order
-        keep = np.sort(np.random.default_rng(seed).choice(len(points), max_points,
-                                                          replace=False))
-        points, index = points[keep], index[keep]
+    keep = _fit_sample(len(points), max_points, seed)
+    points, index = points[keep], index[keep]
     points, index = np.asarray(points, float), np.asarray(index, float)
     in_front = points[:, 2] > 0
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -154,3 +151,11 @@ def pinhole_residuals(points: np.ndarray, index: np.ndarray, *,
     A = np.linalg.lstsq(rays[in_front], index[in_front], rcond=None)[0]
     distance = np.linalg.norm(rays @ A - index, axis=1)
     return np.where(in_front & np.isfinite(distance), distance, np.inf)
+
+
+def _fit_sample(count: int, max_points: int = PINHOLE_FIT_POINTS, seed: int = 0):
+    """The points of :func:`pinhole_residuals`' fit among `count`: all (a slice), or
+    `max_points` random ones in file order (gathered twice as fast as in random order)."""
+    if count <= max_points:
+        return slice(None)
+    return np.sort(np.random.default_rng(seed).choice(count, max_points, replace=False))
