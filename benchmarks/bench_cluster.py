@@ -4,32 +4,46 @@ The workload is the issue's 40 scenes as a data set is made of them: full resolu
 lightings per scene (the paper's captures average 7), 280 image sets. The earlier default, 2
 lightings at half size (80 small image sets, 8.2 s with the pool on a quiet 2-core
 machine), measured mostly the fixed costs a run pays once (a LocalCluster of 2 took 3.8 s
-to start there) rather than the work a cluster is for. The capture, ``bench_out/cluster_capture_x<scale>``,
-is made of hard links to the 10 scenes of 8 lightings that bench_paper_scale simulates once
-(seed 0, imperfect rig, ``bench_out/paper_scale_sources``; at another ``--scale`` its own
-sources), scene ``i`` a copy of source ``i mod 10`` under its own id, cut to ``--lightings``;
-its true rig is the rig file. Each run annotates it, into an empty data set every time,
-these ways, interleaved so that a change in the machine's load hits all alike:
+to start there) rather than the work a cluster is for. The capture,
+``bench_out/cluster_capture_x<scale>``, is made of hard links to the 10 scenes of 8
+lightings that bench_paper_scale simulates once (seed 0, imperfect rig,
+``bench_out/paper_scale_sources``; at another ``--scale`` its own sources), scene ``i`` a
+copy of source ``i mod 10`` under its own id, cut to ``--lightings``; its true rig is the rig
+file. Each run annotates it, into an empty data set every time, these ways, interleaved so
+that a change in the machine's load hits all alike:
 
 - the local pool of 2 workers;
-- ``dask-local:2`` (a ``distributed.LocalCluster`` of 2 worker processes, its start-up and
-  shut-down included: what a user of the option waits for);
-- ``tcp://`` to a cluster of 2 worker processes started once beforehand (as a running
-  ``dask scheduler`` with its workers is, set up as ``dask-local``): the cost of the tasks
-  on Dask alone;
-- one worker (in this process), and ``dask-local:1``: the two 1 -> 2 worker scalings.
+- ``dask-local:2`` and ``dask-local:1`` (a ``distributed.LocalCluster`` of 2 or 1 worker
+  processes, its start-up and shut-down included: what a user of the option waits for);
+- ``tcp://`` to a cluster of 2 and to one of 1 worker process, started once beforehand (as a
+  running ``dask scheduler`` with its workers is, set up as ``dask-local``): the tasks on
+  Dask alone;
+- one worker in this process (``--workers 1``), its kernels on every core as by default, and
+  the same with its kernels on one thread.
 
 Each way is timed in wall-clock seconds and in CPU seconds (user + system of this process
 and of every process below it, polled: the workers, the fork server, the cluster), and the
 load average is read before each run. Prints the medians, the ratios Dask / pool (target
 <= 1.10), the speed-ups from 1 to 2 workers (target >= 1.7) and checks that the Dask data
-sets are byte for byte the pool's. A Dask task's kernels run on its one thread (Dask's
-convention: a worker's threads are its cores), so ``dask-local:1`` uses one core and its
-1 -> 2 speed-up is the workers' scaling. The pool's one worker runs TMRP, numba's and
-OpenCV's loops on every core (its ``--workers 1`` means one process, not one core) and
-already uses part of the second: its speed-up is bounded by 2 cores over the cores one worker
-keeps busy. On a loaded machine the wall-clock ratios mostly measure the other processes; the
-CPU seconds much less so.
+sets are byte for byte the pool's.
+
+What "1 -> 2 workers" measures, so that it is the workers' scaling and nothing else:
+
+- **Dask**: ``tcp`` to the running cluster of 1 worker over the one of 2. A LocalCluster's
+  start-up (a scheduler, nannies, workers: seconds, paid once per run whatever the work)
+  would otherwise count as if it were work that did not scale; ``dask-local:1 -> 2`` is
+  printed too, start-up included, beside the start-up itself.
+- **The pool**: its one worker on one kernel thread (numba's and OpenCV's, as a Dask task's
+  kernels run on their task's one thread: a worker's threads are its cores) over the pool of
+  2. By default ``--workers 1`` means one process, not one core: its TMRP and numba loops
+  run on every core and keep part of the second busy, so that speed-up (printed too) is
+  bounded by 2 cores over the cores one worker already uses, not by how the workers scale.
+  The one-thread run changes only this benchmark's process, not the default path (whose
+  workers keep their kernels on every core when they are alone).
+
+Both 1-worker runs leave this process's own work (the capture check, the manifest) beside
+the worker, as a real run has it. On a loaded machine the wall-clock ratios mostly measure
+the other processes; the CPU seconds much less so.
 
 Usage: ``python benchmarks/bench_cluster.py [--runs 3] [--scenes 40] [--lightings 7]
 [--scale 1]``.
@@ -87,14 +101,16 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     capture = ensure_bench_capture(args.scenes, args.lightings, args.scale)
     rig = capture / "truth" / "rig.yaml"
-    with running_cluster() as (address, startup):
+    with running_cluster(2) as (address, startup), running_cluster(1) as (address_1, startup_1):
         timings = time_ways(capture, rig, args.runs, {
             "pool of 2": {"workers": 2}, "dask-local:2": {"scheduler": "dask-local:2"},
-            "tcp, running": {"scheduler": address}, "1 worker": {"workers": 1},
+            "tcp, running": {"scheduler": address}, "tcp, running 1": {"scheduler": address_1},
+            "1 worker": {"workers": 1}, "1 worker, 1 thread": {"workers": 1, "one_thread": True},
             "dask-local:1": {"scheduler": "dask-local:1"}})
     pool_tree = tree(OUT / "cluster_dataset_pool_of_2")
     identical = all(pool_tree == tree(OUT / f"cluster_dataset_{name}")
-                    for name in ("dask_local_2", "tcp_running", "dask_local_1"))
+                    for name in ("dask_local_2", "tcp_running", "tcp_running_1",
+                                 "1_worker_1_thread", "dask_local_1"))
     wall = {way: statistics.median(t["wall"] for t in runs) for way, runs in timings.items()}
     cpu = {way: statistics.median(t["cpu"] for t in runs) for way, runs in timings.items()}
     loads = [t["load"] for runs in timings.values() for t in runs]
@@ -102,8 +118,9 @@ def main(argv=None) -> int:
           f"median of {args.runs} run(s), {os.cpu_count()} cores, load average (1 min) "
           f"{min(loads):.1f}-{max(loads):.1f} before the runs:")
     for way in timings:
-        print(f"  {way:13s} wall {wall[way]:7.2f} s   CPU {cpu[way]:7.2f} s")
-    print(f"  a LocalCluster of 2 started in {startup:.2f} s")
+        print(f"  {way:18s} wall {wall[way]:7.2f} s   CPU {cpu[way]:7.2f} s")
+    print(f"  a LocalCluster started in {startup:.2f} s (2 workers), {startup_1:.2f} s (1 worker)"
+          ", once per dask-local run")
     verdicts = {}
     for key, label, slow, fast in (("dask_over_pool", "dask-local:2 / pool", "dask-local:2",
                                     "pool of 2"),
@@ -113,24 +130,48 @@ def main(argv=None) -> int:
         print(f"  {label:19s} wall {wall[slow] / wall[fast]:.3f}, CPU "
               f"{cpu[slow] / cpu[fast]:.3f}  (target <= 1.10)  "
               f"{'ok' if verdicts[key] else 'SLOW'}")
-    for key, label, one, two in (("speed_up_1_to_2", "pool: 1 -> 2", "1 worker", "pool of 2"),
-                                 ("dask_speed_up_1_to_2", "dask: 1 -> 2", "dask-local:1",
-                                  "dask-local:2")):
+    for key, label, one, two in (("speed_up_1_to_2", "pool: 1 -> 2", "1 worker, 1 thread",
+                                  "pool of 2"),
+                                 ("dask_speed_up_1_to_2", "dask running: 1 -> 2",
+                                  "tcp, running 1", "tcp, running")):
         verdicts[key] = wall[one] / wall[two] >= TARGETS["speed_up_1_to_2"]
-        print(f"  {label:19s} {wall[one] / wall[two]:.2f}x  (target >= 1.7x)  "
+        print(f"  {label:22s} {wall[one] / wall[two]:.2f}x  (target >= 1.7x)  "
               f"{'ok' if verdicts[key] else 'SLOW'}; CPU {cpu[one]:.1f} -> {cpu[two]:.1f} s")
+    for label, one, two, why in (
+            ("pool, every thread", "1 worker", "pool of 2",
+             "its one worker's kernels on every core"),
+            ("dask-local: 1 -> 2", "dask-local:1", "dask-local:2",
+             "a LocalCluster's start-up in each")):
+        print(f"  {label:22s} {wall[one] / wall[two]:.2f}x  ({why}); "
+              f"CPU {cpu[one]:.1f} -> {cpu[two]:.1f} s")
     print(f"  Dask data sets byte-identical to the pool's: {identical}")
     return 0 if identical and all(verdicts.values()) else 1
 
 
 @contextlib.contextmanager
-def running_cluster():
-    """A LocalCluster of 2 single-threaded workers, set up as ``dask-local`` is:
+def running_cluster(workers: int):
+    """A LocalCluster of `workers` single-threaded workers, set up as ``dask-local`` is:
     ``(its address, seconds it took to start)``."""
     start = time.perf_counter()
-    with _dask.local_cluster(2, preload="transpec3d.pipeline.annotate") as client:
-        client.wait_for_workers(2)
+    with _dask.local_cluster(workers, preload="transpec3d.pipeline.annotate") as client:
+        client.wait_for_workers(workers)
         yield client.scheduler.address, time.perf_counter() - start
+
+
+@contextlib.contextmanager
+def kernels_on_one_thread():
+    """Inside, this process's kernels (numba's loops, TMRP, OpenCV) run on one thread, as a
+    Dask task's do (``_dask._kernels_on_one_thread``); their thread counts restored after."""
+    import cv2
+    import numba
+
+    threads, cv2_threads = numba.get_num_threads(), cv2.getNumThreads()
+    _dask._kernels_on_one_thread()
+    try:
+        yield
+    finally:
+        numba.set_num_threads(threads)
+        cv2.setNumThreads(cv2_threads)
 
 
 def time_ways(capture: Path, rig: Path, runs: int, ways: dict) -> dict:
@@ -141,13 +182,16 @@ def time_ways(capture: Path, rig: Path, runs: int, ways: dict) -> dict:
             dataset = OUT / f"cluster_dataset_{re.sub('[^a-z0-9]+', '_', way)}"
             if dataset.exists():
                 shutil.rmtree(dataset)
+            options = dict(options)
+            threads = (kernels_on_one_thread() if options.pop("one_thread", False)
+                       else contextlib.nullcontext())
             load = os.getloadavg()[0]
-            with cpu_seconds() as cpu:
+            with cpu_seconds() as cpu, threads:
                 start = time.perf_counter()
                 annotate_capture(capture, rig, dataset, **options)
                 wall = time.perf_counter() - start
             timings[way].append({"wall": wall, "cpu": cpu(), "load": load})
-            print(f"  {way:13s} wall {wall:7.2f} s   CPU {cpu():7.2f} s   load {load:.1f}",
+            print(f"  {way:18s} wall {wall:7.2f} s   CPU {cpu():7.2f} s   load {load:.1f}",
                   flush=True)
     return timings
 
