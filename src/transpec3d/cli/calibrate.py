@@ -26,6 +26,9 @@ def calibrate_command(capture, out, bootstrap, json_mode, quiet):
     \b
     Example: transpec3d calibrate capture -o capture/rig.yaml
     """
+    from transpec3d.pipeline._pool import start_default_pool
+
+    start_default_pool("transpec3d.pipeline.calibrate")  # it imports while this process does
     from rich import box
     from rich.table import Table
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import concurrent.futures
 import importlib.util
 import multiprocessing
+import multiprocessing.forkserver
 import os
 import re
 import signal
@@ -203,8 +204,7 @@ def run_tasks(task: Callable, jobs: Sequence, workers: int, *, preload: str,
         return
     if prepare is not None:
         prepare()
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload([_ONE_BLAS_THREAD, preload])
+    context = start_fork_server(preload)
     with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
                                                 mp_context=context,
                                                 initializer=_ignore_interrupts) as pool:
@@ -217,6 +217,27 @@ def run_tasks(task: Callable, jobs: Sequence, workers: int, *, preload: str,
             # it sees its workers gone; the pending futures just end as BrokenProcessPool.
             _terminate_workers(pool)
             raise
+
+
+def start_fork_server(preload: str) -> multiprocessing.context.BaseContext:
+    """Start the local pool's fork server now, if not running, and return its context.
+
+    The server is a new interpreter that imports `preload` (see :func:`run_tasks`) before it
+    forks the first worker; started early, it does so while the caller reads its inputs.
+    A server already running keeps the modules it preloaded.
+    """
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([_ONE_BLAS_THREAD, preload])
+    multiprocessing.forkserver.ensure_running()
+    return context
+
+
+def start_default_pool(preload: str) -> None:
+    """Start the fork server of a coming :func:`run_tasks` with one worker per core (its
+    `preload`) ahead of it, so that its imports (about a second) overlap the caller's work;
+    nothing on a single core, where the tasks run in the caller."""
+    if worker_count(None) > 1:
+        start_fork_server(preload)
 
 
 def located(task: Callable, job) -> tuple:

@@ -37,7 +37,8 @@ The capture's ``background`` and ``measuring_volume_wcs`` keys are not used here
 specimen segmentation removes planes itself and the scans need no crop.
 
 The steps' independent parts run on the local process pool
-(:func:`transpec3d.pipeline._pool.run_tasks`, one worker per core): the checkerboard pairs'
+(:func:`transpec3d.pipeline._pool.run_tasks`, one worker per core), whose fork server is
+started first and imports while the capture is checked and read: the checkerboard pairs'
 corner searches first, then every scan's fit (sensor2's hemisphere scan at scale 1, the
 sphere bars, sensor1's hemisphere scan, the prism, the balls); sensor2 is calibrated here
 once the last pair is in, while the workers fit. The steps then take their fits in the
@@ -73,6 +74,7 @@ from transpec3d.geometry.frame import PAIR_NAMES
 from transpec3d.geometry.transform import invert_transform
 from transpec3d.io.outdir import check_output_file, output_errors
 from transpec3d.io.yamlio import require
+from transpec3d.pipeline._pool import run_tasks, start_default_pool, worker_count
 from transpec3d.pipeline._stereo_calibration import (
     checkerboard_setup,
     run_job,
@@ -93,6 +95,8 @@ from transpec3d.rig.wcs import WcsFit, fit_wcs
 #: to within ~15 % (the standard error of a standard deviation from n samples is
 #: 1/sqrt(2n)), and the replicates cost well under a second together.
 DEFAULT_BOOTSTRAP = 32
+#: The module the pool's fork server imports (the jobs' functions are this module's).
+_POOL_PRELOAD = "transpec3d.pipeline.calibrate"
 
 
 @dataclass(frozen=True)
@@ -213,6 +217,8 @@ def calibrate_capture(capture_dir: str | os.PathLike, *,
         :mod:`transpec3d.capture.check` finds, before anything is computed).
     """
     params = CalibrateParams() if params is None else params
+    # the pool's fork server imports this module's dependencies while the capture is read
+    start_default_pool(_POOL_PRELOAD)
     root = Path(capture_dir)
     calibration = root / CALIBRATION_DIR
     # before the checks and the calibration, which takes a while; of a missing capture the
@@ -423,13 +429,11 @@ def _run_in_parallel(setup, stereo_given, fits: list, progress) -> tuple:
     caller, in the order of the steps); the stereo calibration's is raised at once, as
     before any fit.
     """
-    from transpec3d.pipeline._pool import run_tasks, worker_count
-
     searches = () if setup is None else setup.searches
     jobs = [(f"pair {search.name}", search) for search in searches] + fits
     stereo, outcomes, pairs_done = stereo_given, {}, 0
     with closing(run_tasks(run_job, jobs, worker_count(None),
-                           preload="transpec3d.pipeline.calibrate")) as finished:
+                           preload=_POOL_PRELOAD)) as finished:
         for key, outcome in finished:
             outcomes[key] = outcome
             if key.startswith("pair "):
