@@ -275,16 +275,17 @@ def _barycentric(a0, a1, a2, v0, v1, v2):
 def project_bands(grid, positions, v, cell_row_low, cell_row_high, kept_triangles, raster_filter,
                   first_top, band_height, band_step, acc, count, span_buffer, log_head_buffer,
                   log_tail_buffer, log_value, log_weight, log_raster, log_next, log_channels,
-                  image, counts, channels, channel_images):
+                  image, counts, channels, squared_from, channel_images):
     """Project the raster cloud into the bands of rows starting at image rows `first_top`,
     ``first_top + band_step``, … (each `band_height` rows), in place.
 
     Each band is rasterised with the state buffers (from :func:`._pixel_state.band_buffers`,
     `count` all 0, as each band leaves it), its conflicts resolved and its rows of `image`
     (H, W) float64 and `counts` (H, W) int32 (unless `counts` has no rows) written, and
-    those of `channel_images` (K, H·W) float64: the projections of the values `channels`
+    those of `channel_images` (·, H·W) float64: the projections of the values `channels`
     (K, N) of the points, each averaged over exactly the candidates `image` kept (K may be
-    0; see :func:`_finish_channels`). Other parameters are those of :func:`_rasterise_band`.
+    0), those from `squared_from` on as the sum of their squares (see
+    :func:`_finish_channels`). Other parameters are those of :func:`_rasterise_band`.
 
     Returns
     -------
@@ -308,9 +309,10 @@ def project_bands(grid, positions, v, cell_row_low, cell_row_high, kept_triangle
         if log_size > log_value.shape[0]:
             return band_top, log_size
         if channels.shape[0]:
-            _finish_channels(grid, positions, channels, raster_filter, band_top, width,
-                             count[:pixels], span_buffer[:pixels], log_head_buffer[:pixels],
-                             log_weight, log_raster, log_next, log_channels, channel_images)
+            _finish_channels(grid, positions, channels, squared_from, raster_filter, band_top,
+                             width, count[:pixels], span_buffer[:pixels],
+                             log_head_buffer[:pixels], log_weight, log_raster, log_next,
+                             log_channels, channel_images)
         _finish_band(raster_filter, acc, count[:pixels], span_buffer[:pixels],
                      log_head_buffer[:pixels], log_value, log_weight, log_raster, log_next,
                      image[band_top:band_bottom].reshape(-1),
@@ -397,6 +399,7 @@ def _rasterise_band(
     pending_ry = np.empty(6, dtype=np.int64)
     pending_channels = np.empty((6, channels.shape[0]))
     triangle_point = np.empty(3, dtype=np.int64)
+    corner_point = np.empty(4, dtype=np.int64)
     log_size = 0
     minimum = raster_filter == FILTER_MIN
     filtering = raster_filter != FILTER_NONE
@@ -576,9 +579,10 @@ def _rasterise_band(
                             lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3, lazy_orientation,
                             v[lazy_tl], v[lazy_tr], v[lazy_bl], v[lazy_br])
                         if with_channels:
-                            _pair_channels(channels, pending_channels, 0, lf0, lf1, lf2, lf3,
-                                           lg0, lg1, lg2, lg3, lazy_orientation, lazy_tl,
-                                           lazy_tr, lazy_bl, lazy_br)
+                            corner_point[0], corner_point[1] = lazy_tl, lazy_tr
+                            corner_point[2], corner_point[3] = lazy_bl, lazy_br
+                            _pair_channels(channels, pending_channels, 0, corner_point, lf0,
+                                           lf1, lf2, lf3, lg0, lg1, lg2, lg3, lazy_orientation)
                         pending_value[0], pending_weight[0] = value_a, weight_a
                         pending_rx[0] = lazy_cx + (slot_a & 1)
                         pending_ry[0] = lazy_cy + (slot_a >> 1)
@@ -603,9 +607,11 @@ def _rasterise_band(
                             pending_rx[pending + 1] = cx + (slot_b & 1)
                             pending_ry[pending + 1] = cy + (slot_b >> 1)
                             if with_channels:
-                                _pair_channels(channels, pending_channels, pending, f0, f1, f2,
-                                               f3, g0, g1, g2, g3, orientation, index_tl,
-                                               index_tr, index_bl, index_br)
+                                corner_point[0], corner_point[1] = index_tl, index_tr
+                                corner_point[2], corner_point[3] = index_bl, index_br
+                                _pair_channels(channels, pending_channels, pending,
+                                               corner_point, f0, f1, f2, f3, g0, g1, g2, g3,
+                                               orientation)
                             pending += 2
                     if not found:
                         inside = triangles_on & (
@@ -715,16 +721,36 @@ def _inside(d01, d12, d20):
 
 
 @njit(cache=True, inline="always")
-def _pair_channels(channels, out, row, f0, f1, f2, f3, g0, g1, g2, g3, orientation, tl, tr, bl,
-                   br):
-    """Each channel's values of :func:`_ordinary_pair`'s two candidates (the cell's corner
-    points `tl`, `tr`, `bl`, `br`) into rows `row` and ``row + 1`` of `out` (6, K)."""
+def _pair_channels(channels, out, row, corner_points, f0, f1, f2, f3, g0, g1, g2, g3,
+                   orientation):
+    """Each channel's values of the two candidates of :func:`_ordinary_pair` at a pixel it
+    found, into rows `row` and ``row + 1`` of `out` (K columns); `corner_points` (4,) are
+    the cell's points in slot order. Returns the candidates' weights ``(weight_a,
+    weight_b)``.
+
+    The triangles and their barycentric weights are :func:`_diagonal_pair`'s, computed once
+    for all channels in scalars (each lane of the intrinsic rounds as they do), so every
+    value is rounded as the intrinsic would round it.
+    """
+    triangle_a, a0, a1, a2 = ((0, abs(f1), abs(g0), abs(f0)) if f1 * orientation > 0.0
+                              else (1, abs(f2), abs(g1), abs(f1)))
+    triangle_b, b0, b1, b2 = ((3, abs(f0), abs(g3), abs(f3)) if f3 * orientation > 0.0
+                              else (2, abs(f3), abs(g2), abs(f2)))
+    inverse_a = 1.0 / (a0 + a1 + a2)
+    inverse_b = 1.0 / (b0 + b1 + b2)
+    a0, a1, a2 = a0 * inverse_a, a1 * inverse_a, a2 * inverse_a
+    b0, b1, b2 = b0 * inverse_b, b1 * inverse_b, b2 * inverse_b
+    # Triangle t's vertex k is slot (t + k) mod 4.
+    point_a0, point_a1 = corner_points[triangle_a], corner_points[(triangle_a + 1) & 3]
+    point_a2 = corner_points[(triangle_a + 2) & 3]
+    point_b0, point_b1 = corner_points[triangle_b], corner_points[(triangle_b + 1) & 3]
+    point_b2 = corner_points[(triangle_b + 2) & 3]
     for channel in range(channels.shape[0]):
-        (_, value_a, _, _, value_b, _, _) = _ordinary_pair(
-            f0, f1, f2, f3, g0, g1, g2, g3, orientation, channels[channel, tl],
-            channels[channel, tr], channels[channel, bl], channels[channel, br])
-        out[row, channel] = value_a
-        out[row + 1, channel] = value_b
+        values = channels[channel]
+        out[row, channel] = values[point_a0] * a0 + values[point_a1] * a1 + values[point_a2] * a2
+        out[row + 1, channel] = (values[point_b0] * b0 + values[point_b1] * b1
+                                 + values[point_b2] * b2)
+    return max(a0, a1, a2), max(b0, b1, b2)
 
 
 @intrinsic
@@ -1033,12 +1059,15 @@ def _is_conflict(ref_rx, ref_ry, low_rx, high_rx, low_ry, high_ry):
 
 # As _rasterise_band, so that the pairs are computed again bit for bit.
 @njit(cache=True, fastmath={"nnan", "nsz"}, error_model="numpy")
-def _finish_channels(grid, positions, channels, raster_filter, band_top, width, count, span,
-                     log_head, log_weight, log_raster, log_next, log_channels, channel_images):
+def _finish_channels(grid, positions, channels, squared_from, raster_filter, band_top, width,
+                     count, span, log_head, log_weight, log_raster, log_next, log_channels,
+                     channel_images):
     """Write every channel's value of every pixel of the band into `channel_images`
-    (K, H·W), averaged over the candidates :func:`_finish_band` keeps for the pixel's value,
-    with their weights and in their order; NaN where the value has none. Call it before
-    :func:`_finish_band`, which clears `count`.
+    (·, H·W), averaged over the candidates :func:`_finish_band` keeps for the pixel's value,
+    with their weights and in their order; NaN where the value has none. Channels
+    ``[0, squared_from)`` are written to their rows; the squares of the others (if any) are
+    summed, in their order, into row `squared_from`. Call it before :func:`_finish_band`,
+    which clears `count`.
 
     A pair kept lazily (``count`` ``~cell``) is computed again from its cell; the other
     pixels' candidates are in their log chains (`log_channels`, (C, K): each candidate's
@@ -1048,16 +1077,21 @@ def _finish_channels(grid, positions, channels, raster_filter, band_top, width, 
     filtering = raster_filter != FILTER_NONE
     cells_per_row = grid.shape[1] - 1
     offset = band_top * width
+    corner_point = np.empty(4, dtype=np.int64)
+    pair = np.empty((2, channels.shape[0]))
+    pixel_values = np.empty(channels.shape[0])
     for pixel in range(count.shape[0]):
         n = count[pixel]
         out = offset + pixel
         if n == 0:
-            for channel in range(channels.shape[0]):
-                channel_images[channel, out] = np.nan
-        elif n < 0:
+            for row in range(channel_images.shape[0]):
+                channel_images[row, out] = np.nan
+            continue
+        if n < 0:
             cy, cx = divmod(~n, cells_per_row)
             tl, tr = grid[cy, cx], grid[cy, cx + 1]
             bl, br = grid[cy + 1, cx], grid[cy + 1, cx + 1]
+            corner_point[0], corner_point[1], corner_point[2], corner_point[3] = tl, tr, bl, br
             x0, y0 = positions[tl, 0], positions[tl, 1]
             x1, y1 = positions[tr, 0], positions[tr, 1]
             x2, y2 = positions[bl, 0], positions[bl, 1]
@@ -1065,13 +1099,14 @@ def _finish_channels(grid, positions, channels, raster_filter, band_top, width, 
             f0, f1, f2, f3, g0, g1, g2, g3 = _cell_edges(
                 float(pixel % width), float(band_top + pixel // width), x0, y0, x1, y1, x2,
                 y2, x3, y3)
-            orientation = _orientation(x0, y0, x1, y1, x2, y2)
+            weight_a, weight_b = _pair_channels(channels, pair, 0, corner_point, f0, f1, f2,
+                                                f3, g0, g1, g2, g3,
+                                                _orientation(x0, y0, x1, y1, x2, y2))
             for channel in range(channels.shape[0]):
-                (_, value_a, weight_a, _, value_b, weight_b, _) = _ordinary_pair(
-                    f0, f1, f2, f3, g0, g1, g2, g3, orientation, channels[channel, tl],
-                    channels[channel, tr], channels[channel, bl], channels[channel, br])
-                channel_images[channel, out] = ((weight_a * value_a + weight_b * value_b)
-                                                / (weight_a + weight_b))
+                # as _finish_band divides the lazy pair's sums
+                pixel_values[channel] = ((weight_a * pair[0, channel]
+                                          + weight_b * pair[1, channel])
+                                         / (weight_a + weight_b))
         else:
             selective = False
             ref_rx = ref_ry = 0
@@ -1096,5 +1131,12 @@ def _finish_channels(grid, positions, channels, raster_filter, band_top, width, 
                             sum_weighted_value += weight * value
                         kept += 1
                     entry = log_next[entry]
-                channel_images[channel, out] = pixel_average(kept, first_value, sum_weight,
-                                                             sum_weighted_value)
+                pixel_values[channel] = pixel_average(kept, first_value, sum_weight,
+                                                      sum_weighted_value)
+        for channel in range(squared_from):
+            channel_images[channel, out] = pixel_values[channel]
+        if squared_from < channels.shape[0]:
+            squares = pixel_values[squared_from] * pixel_values[squared_from]
+            for channel in range(squared_from + 1, channels.shape[0]):
+                squares += pixel_values[channel] * pixel_values[channel]
+            channel_images[squared_from, out] = squares

@@ -147,9 +147,10 @@ def tmrp(
     of time (:mod:`._aot`); without that, its first call ever compiles it with numba's JIT
     (about 20 s) and caches the machine code beside the module.
 
-    The extra values and the variance's four parts (see :func:`_class_deviations`) are
-    channels of the same projection: each candidate interpolates them with its weights, and
-    each pixel averages those of the candidates its value keeps. The variance is exact
+    The extra values and the variance's four parts (see :func:`_class_deviations`, whose
+    squares the kernel sums) are channels of the same projection: each candidate
+    interpolates them with its weights, and each pixel averages those of the candidates its
+    value keeps. The variance is exact
     for the pixels whose candidates come from one raster cell (most of them) and an upper
     bound for those with candidates of several cells.
 
@@ -181,20 +182,18 @@ def tmrp(
 
     filter_code = {"none": FILTER_NONE, "min": FILTER_MIN, "max": FILTER_MAX}[raster_filter]
     channels = _companion_channels(positions, grid, extra_values, point_variances)
+    # the extra values' projections, then the variance: the sum of the squares of the rest
+    extra_count = len(channels) - (4 if point_variances is not None else 0)
     image = np.empty((height, width))
     counts = np.empty((height if return_counts else 0, width), dtype=np.int32)
-    channel_images = np.empty((len(channels), height, width))
+    channel_images = np.empty((extra_count + (point_variances is not None), height, width))
     _project_bands(grid, positions, values, cell_row_low, cell_row_high, kept, filter_code,
-                   image, counts, channels, channel_images)
+                   image, counts, channels, extra_count, channel_images)
     outputs = (image,) + ((counts,) if return_counts else ())
-    parts = channel_images[len(channels) - 4:] if point_variances is not None else None
     if extra_values is not None:
-        outputs += (channel_images[:len(channels) - (0 if parts is None else 4)],)
-    if parts is not None:
-        variance = parts[0] * parts[0]
-        for part in parts[1:]:
-            variance += part * part
-        outputs += (variance,)
+        outputs += (channel_images[:extra_count],)
+    if point_variances is not None:
+        outputs += (channel_images[extra_count],)
     return image if len(outputs) == 1 else outputs
 
 
@@ -368,9 +367,10 @@ def _shifted_to_int32(index):
 
 
 def _project_bands(grid, positions, values, cell_row_low, cell_row_high, kept, filter_code,
-                   image, counts, channels, channel_images):
+                   image, counts, channels, squared_from, channel_images):
     """Run the band kernel over all bands of `image`, `counts` and `channel_images` (the
-    projections (K, H, W) of the values `channels` (K, N)), on several threads.
+    projections (·, H, W) of the values `channels` (K, N), those from `squared_from` on as
+    the sum of their squares), on several threads.
 
     Each worker takes the next band not yet taken until none is left (a worker that the
     machine's other processes slow down takes fewer), with one band's state for all of
@@ -384,7 +384,7 @@ def _project_bands(grid, positions, values, cell_row_low, cell_row_high, kept, f
     kernels = tmrp_kernels()
     band_tops = iter(range(0, height, band_height))  # next() is atomic under the GIL
 
-    flat_channel_images = channel_images.reshape(len(channels), height * width)
+    flat_channel_images = channel_images.reshape(len(channel_images), height * width)
 
     def run_worker(_):
         buffers = _BAND_STATES.take(band_height, width, filter_code, len(channels))
@@ -393,7 +393,7 @@ def _project_bands(grid, positions, values, cell_row_low, cell_row_high, kept, f
                 _, needed = kernels.project_bands(
                     grid, positions, values, cell_row_low, cell_row_high, kept,
                     filter_code, top, band_height, height, *buffers, image, counts,
-                    channels, flat_channel_images)
+                    channels, squared_from, flat_channel_images)
                 if not needed:
                     break
                 # The band's candidate log ran full (folds piling many cells onto few
