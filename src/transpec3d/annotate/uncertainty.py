@@ -225,7 +225,9 @@ class UncertaintyModel:
         factor, bias = np.ones(256), np.zeros(256)
         for code, figures in self.materials.items():
             factor[code], bias[code] = figures.noise_factor, figures.bias_sigma_mm
-        return factor[materials0], bias[materials0]
+        # cv2.LUT: the same lookup as indexing, several times faster on an image
+        codes = np.ascontiguousarray(materials0, dtype=np.uint8)
+        return cv2.LUT(codes, factor), cv2.LUT(codes, bias)
 
 
 @dataclass
@@ -672,20 +674,20 @@ def scene_uncertainty(disparity0, terms: PointTerms, fill0, rig: Rig, table_angl
     noise, interpolation = terms.sensor1_variance, terms.interpolation_bound
     outliers = terms.outlier_deviation
     for term in (noise, interpolation, outliers):
-        term[off_sensor1] = 0.0
+        np.copyto(term, 0.0, where=off_sensor1)
     variances = {"sensor1_noise": noise}
     if model.materials:
         factor, bias = model.material_maps(materials0, valid.shape)
         noise *= np.square(factor)
         if terms.sensor1_sensitivity is not None:
             sensitivity = terms.sensor1_sensitivity
-            sensitivity[off_sensor1] = 0.0
+            np.copyto(sensitivity, 0.0, where=off_sensor1)
             sensitivity *= bias
             variances["sensor1_bias"] = np.square(sensitivity, out=sensitivity)
     variances["sensor1_outliers"] = np.square(outliers, out=outliers)
     variances["interpolation"] = np.square(interpolation, out=interpolation)
     edge = occlusion_edge_bounds(disparity0, EDGE_RADIUS_STEPS * terms.raster_step_px)
-    edge[off_sensor1] = 0.0
+    np.copyto(edge, 0.0, where=off_sensor1)
     variances["occlusion_edge"] = np.square(edge, out=edge)
     fields = _field_variances(disparity0, valid, rig, table_angle_deg, model, stride)
     variances.update(fields)
@@ -732,14 +734,17 @@ def occlusion_edge_bounds(disparity0, radius_px: float) -> np.ndarray:
         return box[pad + dy:pad + dy + box_height, pad + dx:pad + dx + box_width]
 
     found = np.zeros((box_height, box_width))
+    excess = np.empty_like(found)
     with np.errstate(invalid="ignore"):
         for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1), (0, -1), (-1, 0), (-1, -1), (-1, 1)):
             behind = shifted(-dy, -dx)
             slope = here - behind
-            slope[~(behind - here <= EDGE_JUMP_PX)] = 0.0  # none, or another surface
+            np.copyto(slope, 0.0, where=~(slope >= -EDGE_JUMP_PX))  # none, or another surface
             for k in range(1, steps + 1):
-                excess = shifted(k * dy, k * dx) - here - k * slope
-                np.fmax(found, np.where(excess > EDGE_JUMP_PX, excess, 0.0), out=found)
+                np.subtract(shifted(k * dy, k * dx), here, out=excess)
+                excess -= k * slope
+                # found >= 0: only excesses above the jump can raise it
+                np.fmax(found, excess, out=found, where=excess > EDGE_JUMP_PX)
     bound[top:bottom, left:right] = found
     return bound
 
@@ -749,6 +754,9 @@ def _field_variances(disparity0, valid, rig, table_angle_deg, model, stride) -> 
     wanted = [source for source in ("table_angle", "calibration") if source in model.sources]
     if not wanted or not valid.any():
         return {source: np.zeros(valid.shape) for source in wanted}
+    # the same for the nodes and for the pixels without a node around them
+    chains = (_calibration_chains(rig, table_angle_deg, model.samples)
+              if "calibration" in wanted else None)
 
     def variances_at(rows, columns):
         if len(rows) == 0:
@@ -761,8 +769,7 @@ def _field_variances(disparity0, valid, rig, table_angle_deg, model, stride) -> 
             out.append(_table_angle_variance(points_gt, slope, rig, table_angle_deg,
                                              model.table_angle_sigma_deg))
         if "calibration" in wanted:
-            out.append(_calibration_variance(points_gt, slope, rig, table_angle_deg,
-                                             model.samples))
+            out.append(_calibration_variance(points_gt, slope, rig.sensor2, chains))
         return np.stack(out)
 
     # The standard deviations are interpolated: smooth fields of errors nearly linear
@@ -870,13 +877,21 @@ def _table_angle_variance(points_gt, slope, rig, table_angle_deg, sigma_deg) -> 
     return np.nan_to_num((sigma_deg * error) ** 2, nan=0.0)
 
 
-def _calibration_variance(points_gt, slope, rig, table_angle_deg, samples) -> np.ndarray:
-    """Variance over the samples of the fixed-pixel error (M,) of seeing the points through
-    each sample's chain and raw cameras, rectified with the nominal rig."""
+def _calibration_chains(rig, table_angle_deg, samples) -> list:
+    """``(raw_cameras, T_gt_to_s)`` of the nominal rig, then of each sample, at the table
+    angle (raw cameras ``(K1, D1, K2, D2, R, T)`` as float arrays)."""
     calib = rig.sensor2
     nominal_raw = (calib.K1, calib.D1, calib.K2, calib.D2, calib.R, calib.T)
     chains = [(nominal_raw, rig.at_table_angle(table_angle_deg).T_gt_to_s)]
     chains += [(sample.sensor2_raw, sample.T_gt_to_s(table_angle_deg)) for sample in samples]
+    return [(tuple(np.asarray(value, dtype=float) for value in raw_cameras), T_gt_to_s)
+            for raw_cameras, T_gt_to_s in chains]
+
+
+def _calibration_variance(points_gt, slope, calib, chains) -> np.ndarray:
+    """Variance over the samples of the fixed-pixel error (M,) of seeing the points through
+    each sample's chain and raw cameras (`chains` of :func:`_calibration_chains`, the
+    nominal rig's first), rectified with the nominal rig `calib`."""
     reference, *seen = _seen_through(chains, points_gt, calib)
     errors = np.stack([_fixed_pixel_errors(view, reference, slope) for view in seen])
     return np.nan_to_num(errors.var(axis=0), nan=0.0)
@@ -887,8 +902,7 @@ def _seen_through(chains, points_gt, calib) -> list:
     points' ``(x, y, d)`` in the nominal rectified images; the rectification of all chains'
     raw pixels is one call per camera (the nominal rectification is the same for all)."""
     raw_left, raw_right = [], []
-    for raw_cameras, T_gt_to_s in chains:
-        K1, D1, K2, D2, R, T = (np.asarray(value, dtype=float) for value in raw_cameras)
+    for (K1, D1, K2, D2, R, T), T_gt_to_s in chains:
         points_s = apply_transform(T_gt_to_s, points_gt)
         raw_left.append(cv2.projectPoints(points_s, np.zeros(3), np.zeros(3), K1, D1)[0])
         raw_right.append(cv2.projectPoints(points_s @ R.T + T.reshape(3), np.zeros(3),
