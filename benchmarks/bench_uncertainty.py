@@ -11,7 +11,8 @@ annotated in this process with every calibrated rig and compared with the analyt
 on the pixels ``bench_annotate.py --accuracy`` scores (object pixels sensor1 saw, 2 px from
 silhouettes; :func:`transpec3d.sim.truth_compare.scored_pixels`). Everything is cached
 under ``bench_out/uncertainty`` (captures, rig files, per scene and rig the scored pixels'
-errors and variances); delete it to start again.
+errors and variances, under the rig file's digest, so that a rig calibrated again is
+annotated again); delete a rig file to calibrate it again, or the folder to start again.
 
 Prints, over all scored pixels (seeds and scenes pooled):
 
@@ -33,6 +34,7 @@ Usage: ``python benchmarks/bench_uncertainty.py [--scenes N] [--seeds N]``.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import sys
 import time
 from dataclasses import replace
@@ -71,14 +73,16 @@ def main(argv=None) -> int:
 
     scenes_capture = simulated(ROOT / "scenes_seed0", args.scenes, 0)
     truth = load_rig(scenes_capture / "truth" / "rig.yaml")
-    rigs = {}
+    rigs, tags = {}, {}
     for seed in range(args.seeds):
         capture = scenes_capture if seed == 0 else simulated(ROOT / f"calibration_seed{seed}",
                                                              0, seed)
-        rigs[seed] = calibrated(capture, ROOT / f"rig_seed{seed}.yaml")
+        rig_path = ROOT / f"rig_seed{seed}.yaml"
+        rigs[seed] = calibrated(capture, rig_path)
+        tags[seed] = f"seed{seed}-{hashlib.sha256(rig_path.read_bytes()).hexdigest()[:12]}"
     print(f"{args.scenes} scenes x {args.seeds} calibration seeds, scale {SCALE:g}, "
           f"{LIGHTINGS} lighting, imperfect rig")
-    records = {seed: scene_records(scenes_capture, rig, truth, f"seed{seed}")
+    records = {seed: scene_records(scenes_capture, rig, truth, tags[seed])
                for seed, rig in rigs.items()}
     pooled = pool(list(records.values()))
     ok = print_calibration_figures(pooled, records)

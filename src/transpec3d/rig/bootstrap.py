@@ -9,7 +9,8 @@ the fits' nominal results, so the correlations between the parameters (the axis,
 - the stereo calibration's corners (detected once) are moved by noise of its residuals'
   variance and re-fitted (:mod:`transpec3d.stereo.bootstrap`: the parametric bootstrap, one
   Gauss–Newton step per replicate; too few views to resample them);
-- the sphere-bar poses are resampled and the scale decision is taken again;
+- a scale factor the sphere bar's decision applied is drawn about itself with the standard
+  error of the poses' mean; a factor it kept at 1 stays (below);
 - a hemisphere or a prism face is one of four (or two), too few to resample, so the
   *points* of each fit are resampled instead, with Poisson(1) weights (the Poisson
   bootstrap, which approximates the multinomial one for thousands of points). A prism face
@@ -18,13 +19,22 @@ the fits' nominal results, so the correlations between the parameters (the axis,
   sphere. RANSAC's inlier sets are kept: resampling them would only redo the segmentation.
 
 The table's angle repeatability σ_α (``capture.yaml`` ``table.angle_sigma_deg``) is not in
-any scan's scatter: the prism's two positions and sensor2's specimen scan at α_S are one
-table move each, so each replicate adds a draw of N(0, σ_α²) to each of the three table
-angles (Δα gets the difference of the prism's two).
+any scan's scatter: the prism's two positions and the specimen's two (sensor1's scan at 0,
+which defines the wcs, and sensor2's at α_S) are one table move each, so each replicate
+draws N(0, σ_α²) for each of the four moves; Δα gets the difference of the prism's two, the
+specimen's turn α_S the difference of its two.
 
-What the bootstrap cannot see, it does not report: a bias shared by every scan of a sensor,
-the table's wobble, and the sensor2 clouds' dependence on the stereo calibration they were
-triangulated with.
+Where ``auto`` keeps the factor at 1 (the bar's mean within three standard errors of it),
+sensor2's lengths are its own and no replicate changes them. Taking the decision again on
+the four poses drawn with replacement flipped it in up to 14 of 32 replicates on the
+simulator (a draw of nearly equal poses has a tiny standard error), each moving the wcs by
+the factor's 20-60 µm at 600 mm: a spread of the bar's resampling, not of the rig, which
+kept 1.
+
+What the bootstrap cannot see, it does not report: a bias shared by every scan of a sensor
+(sensor1's material bias; the glass ball's against the specimens' coating), the table's
+wobble, sensor2's own scale error where the bar confirms 1, and the sensor2 clouds'
+dependence on the stereo calibration they were triangulated with.
 """
 
 from __future__ import annotations
@@ -130,7 +140,7 @@ def bootstrap_samples(inputs: BootstrapInputs, sensor2_raw: tuple, replicates: i
                                         inputs.nominal_centres)
         normals = [_plane_normal_replicate(points, normal, rng)
                    for points, normal in inputs.prism_faces]
-        # the prism's two table moves and the specimen's at α_S, each off by its own error
+        # the prism's two table moves and the specimen's turn from 0 to α_S, off by their errors
         prism_errors, specimen_error = _table_errors(inputs.table_angle_sigma_deg, rng)
         delta_alpha = (rotary_angle_deg(normals[0], normals[1], axis_gt.direction)
                        + prism_errors[1] - prism_errors[0])
@@ -146,11 +156,12 @@ def bootstrap_samples(inputs: BootstrapInputs, sensor2_raw: tuple, replicates: i
 
 
 def _table_errors(sigma_deg: float, rng) -> tuple[np.ndarray, float]:
-    """Angle errors (degrees) of the prism's two table moves and of the specimen's move."""
+    """Angle errors (degrees) of the prism's two table moves, and of the specimen's turn from
+    sensor1's scan at 0 to sensor2's at α_S (the difference of those two moves' errors)."""
     if sigma_deg == 0:
         return np.zeros(2), 0.0
-    errors = sigma_deg * rng.standard_normal(3)
-    return errors[:2], float(errors[2])
+    errors = sigma_deg * rng.standard_normal(4)
+    return errors[:2], float(errors[3] - errors[2])
 
 
 def sensor1_noise_mm(spheres) -> float:
@@ -197,11 +208,14 @@ def _axis_replicates(centres: np.ndarray, rng, replicates: int) -> list:
 
 
 def _scale_replicate(inputs: BootstrapInputs, rng) -> float:
+    """The applied scale factor drawn about itself with its standard error, N(f, se²); the
+    nominal factor where the decision kept 1, or one pose left no standard error."""
     if not inputs.bar_scales:
         return inputs.scale_factor
-    scales = np.asarray(inputs.bar_scales)
-    drawn = scales[rng.integers(0, len(scales), len(scales))]
-    return decide_scale(list(drawn), inputs.scale_policy).factor
+    decision = decide_scale(list(inputs.bar_scales), inputs.scale_policy)
+    if not decision.applied or decision.standard_error is None:
+        return inputs.scale_factor
+    return decision.factor + decision.standard_error * float(rng.standard_normal())
 
 
 def _hemisphere_replicate(hemispheres, rng) -> np.ndarray:
