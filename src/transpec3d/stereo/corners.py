@@ -113,26 +113,32 @@ def _grey_levels(image: np.ndarray, points: np.ndarray, halves: np.ndarray):
     near = np.abs(offsets)[None, :] <= halves[:, None]
     xs, ys = centres[:, :1] + offsets, centres[:, 1:] + offsets
     in_x, in_y = near & (xs >= 0) & (xs < width), near & (ys >= 0) & (ys < height)
-    window = in_y[:, :, None] & in_x[:, None, :]
+    window = (in_y[:, :, None] & in_x[:, None, :]).reshape(len(points), -1)
     values = image[np.clip(ys, 0, height - 1)[:, :, None],
-                   np.clip(xs, 0, width - 1)[:, None, :]].astype(np.float64)
-    values, window = values.reshape(len(points), -1), window.reshape(len(points), -1)
-    lowest = np.where(window, values, np.inf).min(axis=1)
-    highest = np.where(window, values, -np.inf).max(axis=1)
-    contrast = highest > lowest
-    middle = ((lowest + highest) / 2.0)[:, None]
-    dark = _medians(values, window & (values < middle))
-    light = _medians(values, window & (values >= middle))
-    return np.column_stack([dark, light]), contrast
+                   np.clip(xs, 0, width - 1)[:, None, :]].reshape(len(points), -1)
+    # one sort per window, pixels outside it last: the dark pixels are then the first
+    # `dark` of a row, the light ones the next `light`
+    ordered = np.sort(np.where(window, values.astype(np.float64), np.inf), axis=1)
+    count = window.sum(axis=1)
+    rows = np.arange(len(points))
+    lowest, highest = ordered[:, 0], ordered[rows, np.maximum(count - 1, 0)]
+    contrast = (count > 0) & (highest > lowest)
+    with np.errstate(invalid="ignore"):
+        middle = ((lowest + highest) / 2.0)[:, None]
+    dark = np.sum(window & (values < middle), axis=1)
+    light = np.sum(window & (values >= middle), axis=1)
+    levels = np.column_stack([_middle_of(ordered, 0, dark), _middle_of(ordered, dark, light)])
+    return levels, contrast
 
 
-def _medians(values: np.ndarray, chosen: np.ndarray) -> np.ndarray:
-    """Median of each row's chosen values (N,), as ``np.median`` takes it (the mean of the
-    two middle ones of an even count); NaN for a row without any."""
-    ordered = np.sort(np.where(chosen, values, np.inf), axis=1)
-    count = chosen.sum(axis=1)
-    rows = np.arange(len(values))
-    low, high = np.maximum(count - 1, 0) // 2, count // 2
+def _middle_of(ordered: np.ndarray, first: np.ndarray | int, count: np.ndarray) -> np.ndarray:
+    """Median (N,) of each row's `count` values from column `first` of the sorted rows, as
+    ``np.median`` takes it (the mean of the two middle ones of an even count); NaN for a
+    row without any."""
+    rows = np.arange(len(ordered))
+    low = first + np.maximum(count - 1, 0) // 2
+    high = first + count // 2
+    high = np.minimum(high, ordered.shape[1] - 1)  # a full row of dark pixels has no light
     with np.errstate(invalid="ignore"):
         return np.where(count > 0, (ordered[rows, low] + ordered[rows, high]) / 2.0, np.nan)
 
