@@ -36,7 +36,7 @@ import math
 
 from numba import njit, prange
 
-from transpec3d.sim._trace_kernel import first_hit, ray_near_spheres
+from transpec3d.sim._trace_kernel import first_hit, ray_near_spheres, spread_stride
 from transpec3d.sim.lighting import (blinn_phong, fresnel_dielectric, lambert, reflect,
                                      refract)
 from transpec3d.sim.texture import solid_texture
@@ -53,6 +53,7 @@ TRANSLUCENT_SCATTER = 0.45      # of the light entering a milky surface, scatter
 TRANSLUCENT_PASS = 0.35         # … and passed on
 LOW_TEXTURE_CONTRAST = 0.1      # milky scattering and metal show little texture
 HIGHLIGHT_CUTOFF = 1e-4         # skip the shadow ray of a negligible highlight
+PIXEL_BLOCK = 1024              # pixels a thread renders in a row (see spread_stride)
 
 # What a camera ray meets first in the background alone (background_surfaces): nothing, a
 # diffuse surface, or something whose path goes on (traced in full in every scene).
@@ -62,14 +63,14 @@ BACKGROUND_MISS, BACKGROUND_DIFFUSE, BACKGROUND_TRACED = 0, 1, 2
 END_MISS, END_DIFFUSE, END_TRANSLUCENT, END_ABORTED = 0, 1, 2, 3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def shininess_from_roughness(roughness):
     """Blinn-Phong exponent of a lobe of the given roughness (Beckmann-style 2/r² - 2)."""
     r = max(roughness, 0.02)
     return max(1.0, 2.0 / (r * r) - 2.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _interface(dx, dy, dz, nx, ny, nz, ior):
     """Both branches at a dielectric interface with normal `n` out of the material.
 
@@ -88,7 +89,7 @@ def _interface(dx, dy, dz, nx, ny, nz, ior):
     return fx, fy, fz, rx, ry, rz, r_weight, tx, ty, tz, 1.0 - r_weight, entering
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _film_interface(dx, dy, dz, nx, ny, nz, ior):
     """Both branches at a thin film (air on both sides, no net bending), in the form of
     :func:`_interface`; the side the ray comes from counts as the entering side."""
@@ -102,7 +103,7 @@ def _film_interface(dx, dy, dz, nx, ny, nz, ior):
     return nx, ny, nz, rx, ry, rz, r_weight, dx, dy, dz, 1.0 - r_weight, True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _transmittance_towards(px, py, pz, lx, ly, lz, distance, kind, to_local, params,
                            prim_material, code, ior):
     """Fraction of an emitter's light reaching point p along unit direction l (towards the
@@ -135,7 +136,7 @@ def _transmittance_towards(px, py, pz, lx, ly, lz, distance, kind, to_local, par
     return visibility
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _towards_emitter(emitters, light, px, py, pz):
     """Unit direction from point p to emitter `light`, and its distance (mm)."""
     lx = emitters[light, 0] - px
@@ -145,7 +146,7 @@ def _towards_emitter(emitters, light, px, py, pz):
     return lx / distance, ly / distance, lz / distance, distance
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _shade_diffuse(out, pixel, weight, px, py, pz, nx, ny, nz, emitters, power, ambient,
                    kind, to_local, params, prim_material, code, ior):
     """Add a Lambertian vertex of reflectance `weight` (normal facing the viewer) for every
@@ -161,7 +162,7 @@ def _shade_diffuse(out, pixel, weight, px, py, pz, nx, ny, nz, emitters, power, 
         out[light, pixel] += weight * value
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _shade_highlight(out, pixel, weight, shininess, px, py, pz, nx, ny, nz, vx, vy, vz,
                      emitters, power, kind, to_local, params, prim_material, code, ior):
     """Add the Blinn-Phong highlight of each emitter on a glossy vertex (normal facing the
@@ -176,7 +177,7 @@ def _shade_highlight(out, pixel, weight, shininess, px, py, pz, nx, ny, nz, vx, 
                 code, ior)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _textured_albedo(prim, material, px, py, pz, footprint, contrast, to_object, albedo, seed,
                      scale):
     """Albedo of a diffuse surface at world point p, modulated by the solid texture in the
@@ -189,7 +190,7 @@ def _textured_albedo(prim, material, px, py, pz, footprint, contrast, to_object,
     return albedo[material] * (1.0 - contrast + 2.0 * contrast * texture)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _side_branch(out, pixel, weight, ox, oy, oz, dx, dy, dz, length, pixel_angle, emitters,
                  power, ambient, kind, to_local, params, prim_material, to_object, code, ior,
                  albedo, seed, scale):
@@ -212,7 +213,7 @@ def _side_branch(out, pixel, weight, ox, oy, oz, dx, dy, dz, length, pixel_angle
             out[light, pixel] += weight * ENVIRONMENT_RADIANCE
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _trace_pixel(out, pixel, ox, oy, oz, dx, dy, dz, pixel_angle, emitters, power, ambient,
                  kind, to_local, params, prim_material, to_object, code, ior, albedo, seed,
                  scale, roughness, absorption):
@@ -293,7 +294,7 @@ def _trace_pixel(out, pixel, ox, oy, oz, dx, dy, dz, pixel_angle, emitters, powe
         out[light, pixel] += throughput * ENVIRONMENT_RADIANCE
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _camera_ray(rotation, camera_directions, pixel):
     """Direction in wcs of a pixel's ray (the camera frame's direction rotated)."""
     cx = camera_directions[pixel, 0]
@@ -304,7 +305,7 @@ def _camera_ray(rotation, camera_directions, pixel):
             rotation[2, 0] * cx + rotation[2, 1] * cy + rotation[2, 2] * cz)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def background_surfaces(origin, rotation, camera_directions, pixel_angle, kind, to_local,
                         params, prim_material, to_object, code, albedo, seed, scale, state,
                         distance, normal, reflectance):
@@ -351,7 +352,7 @@ def background_surfaces(origin, rotation, camera_directions, pixel_angle, kind, 
             t * pixel_angle, TEXTURE_CONTRAST, to_object, albedo, seed, scale)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def render_radiance(origin, rotation, camera_directions, pixel_angle, emitters, power,
                     ambient, kind, to_local, params, prim_material, to_object, code, ior,
                     albedo, seed, scale, roughness, absorption, object_spheres, near_margin,
@@ -390,27 +391,33 @@ def render_radiance(origin, rotation, camera_directions, pixel_angle, emitters, 
     out : float32 (L, N)
         Radiance per lighting and pixel, zeroed by the caller; filled in place.
     """
-    for pixel in prange(camera_directions.shape[0]):
-        dx, dy, dz = _camera_ray(rotation, camera_directions, pixel)
-        state = background_state[pixel]
-        if state == BACKGROUND_TRACED or ray_near_spheres(
-                origin[0], origin[1], origin[2], dx, dy, dz, object_spheres, near_margin):
-            _trace_pixel(out, pixel, origin[0], origin[1], origin[2], dx, dy, dz,
-                         pixel_angle, emitters, power, ambient, kind, to_local, params,
-                         prim_material, to_object, code, ior, albedo, seed, scale, roughness,
-                         absorption)
-        elif state == BACKGROUND_DIFFUSE:
-            t = background_distance[pixel]
-            _shade_diffuse(out, pixel, background_reflectance[pixel], origin[0] + t * dx,
-                           origin[1] + t * dy, origin[2] + t * dz, background_normal[pixel, 0],
-                           background_normal[pixel, 1], background_normal[pixel, 2], emitters,
-                           power, ambient, kind, to_local, params, prim_material, code, ior)
-        else:
-            for light in range(emitters.shape[0]):
-                out[light, pixel] += ENVIRONMENT_RADIANCE
+    n = camera_directions.shape[0]
+    blocks = (n + PIXEL_BLOCK - 1) // PIXEL_BLOCK
+    stride = spread_stride(blocks)
+    for j in prange(blocks):
+        first = (j * stride) % blocks * PIXEL_BLOCK
+        for pixel in range(first, min(first + PIXEL_BLOCK, n)):
+            dx, dy, dz = _camera_ray(rotation, camera_directions, pixel)
+            state = background_state[pixel]
+            if state == BACKGROUND_TRACED or ray_near_spheres(
+                    origin[0], origin[1], origin[2], dx, dy, dz, object_spheres, near_margin):
+                _trace_pixel(out, pixel, origin[0], origin[1], origin[2], dx, dy, dz,
+                             pixel_angle, emitters, power, ambient, kind, to_local, params,
+                             prim_material, to_object, code, ior, albedo, seed, scale,
+                             roughness, absorption)
+            elif state == BACKGROUND_DIFFUSE:
+                t = background_distance[pixel]
+                _shade_diffuse(out, pixel, background_reflectance[pixel], origin[0] + t * dx,
+                               origin[1] + t * dy, origin[2] + t * dz,
+                               background_normal[pixel, 0], background_normal[pixel, 1],
+                               background_normal[pixel, 2], emitters, power, ambient, kind,
+                               to_local, params, prim_material, code, ior)
+            else:
+                for light in range(emitters.shape[0]):
+                    out[light, pixel] += ENVIRONMENT_RADIANCE
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def trace_main_paths(origin, directions, kind, to_local, params, prim_material, code, ior,
                      end_points, unfolded_length, end_kind, n_refracted, n_mirrored):
     """Follow each ray's main (stronger) branch to the first diffuse or translucent surface.

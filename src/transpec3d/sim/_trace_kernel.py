@@ -11,6 +11,11 @@ the direction's length (mm for unit directions). Normals point out of the materi
 
 The tests take scalars and index arrays in place, never slices: a slice is an array whose
 reference count each call updates, per primitive and ray.
+
+The simulator's kernels (here, in :mod:`._render_kernel` and :mod:`..lighting`) are compiled
+with numba's ``error_model="numpy"``: a float division by zero gives inf or NaN instead of
+being checked for at every division and raised. Under the default model any such division
+would have raised, so every result that model gives is the same bit for bit.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ _SPHERE, _CONE, _DISC, _BOX, _PLANE = 0, 1, 2, 3, 4
 _MISS = (math.inf, 0.0, 0.0, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _quadratic_roots(a, b, c):
     """Real roots (small, large) of ``a t² + 2 b t + c = 0``; NaN when there are none."""
     if abs(a) < 1e-14:
@@ -44,7 +49,7 @@ def _quadratic_roots(a, b, c):
     return t1, t2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sphere(r, sign, z_cut, _, ox, oy, oz, dx, dy, dz, t_min, t_max):
     t1, t2 = _quadratic_roots(dx * dx + dy * dy + dz * dz, ox * dx + oy * dy + oz * dz,
                               ox * ox + oy * oy + oz * oz - r * r)
@@ -55,7 +60,7 @@ def _sphere(r, sign, z_cut, _, ox, oy, oz, dx, dy, dz, t_min, t_max):
     return _MISS
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _cone(r0, r1, height, sign, ox, oy, oz, dx, dy, dz, t_min, t_max):
     slope = (r1 - r0) / height
     q = r0 + slope * oz
@@ -76,7 +81,7 @@ def _cone(r0, r1, height, sign, ox, oy, oz, dx, dy, dz, t_min, t_max):
     return _MISS
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _disc(r_inner, r_outer, nz, _, ox, oy, oz, dx, dy, dz, t_min, t_max):
     if dz == 0.0:
         return _MISS
@@ -90,7 +95,7 @@ def _disc(r_inner, r_outer, nz, _, ox, oy, oz, dx, dy, dz, t_min, t_max):
     return _MISS
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _plane(half_x, half_y, nz, _, ox, oy, oz, dx, dy, dz, t_min, t_max):
     if dz == 0.0:
         return _MISS
@@ -104,7 +109,7 @@ def _plane(half_x, half_y, nz, _, ox, oy, oz, dx, dy, dz, t_min, t_max):
     return _MISS
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _slab(o, d, half):
     """Entry and exit parameters of the slab |x| <= half; (inf, -inf) when missed."""
     if d == 0.0:
@@ -118,7 +123,7 @@ def _slab(o, d, half):
     return t1, t2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _box(half_x, half_y, half_z, sign, ox, oy, oz, dx, dy, dz, t_min, t_max):
     near_x, far_x = _slab(ox, dx, half_x)
     near_y, far_y = _slab(oy, dy, half_y)
@@ -145,7 +150,7 @@ def _box(half_x, half_y, half_z, sign, ox, oy, oz, dx, dy, dz, t_min, t_max):
     return _MISS
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _intersect(kind, p0, p1, p2, p3, ox, oy, oz, dx, dy, dz, t_min, t_max):
     """A primitive's hit in its local frame, from its shape parameters `p0` … `p3`."""
     if kind == _SPHERE:
@@ -161,7 +166,7 @@ def _intersect(kind, p0, p1, p2, p3, ox, oy, oz, dx, dy, dz, t_min, t_max):
     return _MISS
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def first_hit(ox, oy, oz, dx, dy, dz, t_min, kind, to_local, params):
     """First intersection beyond `t_min` of the ray ``o + t d`` with the packed primitives.
 
@@ -221,7 +226,7 @@ def first_hit(ox, oy, oz, dx, dy, dz, t_min, kind, to_local, params):
     return best_t, bx, by, bz, best
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _may_hit_sphere(cx, cy, cz, radius, ox, oy, oz, dx, dy, dz, dd, t_min, t_max):
     """Whether the ray ``o + t d`` meets the sphere for some t in (t_min, t_max)."""
     cx -= ox
@@ -235,7 +240,7 @@ def _may_hit_sphere(cx, cy, cz, radius, ox, oy, oz, dx, dy, dz, dd, t_min, t_max
     return along + half > t_min and along - half < t_max
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def cast_rays_kernel(origins, directions, t_min, kind, to_local, params, primitive_ids,
                      material_of, instance_of, code_of, t_out, points_out, normals_out,
                      primitive_out, material_out, instance_out, code_out):
@@ -280,7 +285,28 @@ def cast_rays_kernel(origins, directions, t_min, kind, to_local, params, primiti
             code_out[r] = code_of[material_of[index]]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def spread_stride(count):
+    """A stride coprime with `count` near its golden section, so that ``j -> j · stride mod
+    count`` visits all of ``range(count)`` and every run of consecutive ``j`` lands spread
+    over the whole range (a Weyl sequence).
+
+    A ``prange`` splits its range into one contiguous run per thread; iterating blocks of
+    pixels in this order gives every thread a share of each part of the image, where
+    otherwise the thread with the objects' rows works on while the others wait.
+
+    Examples
+    --------
+    >>> [(j * spread_stride(10)) % 10 for j in range(10)]
+    [0, 7, 4, 1, 8, 5, 2, 9, 6, 3]
+    """
+    stride = max(1, int(count * 0.6180339887498949))
+    while math.gcd(stride, count) != 1:
+        stride += 1
+    return stride
+
+
+@njit(cache=True, error_model="numpy")
 def transform_directions(coordinates, matrix, out):
     """``out[i] = normalise(matrix @ (x_i, y_i, 1))`` for image-plane coordinates (N, 2).
 
@@ -298,7 +324,7 @@ def transform_directions(coordinates, matrix, out):
         out[i, 2] = vz / length
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ray_near_spheres(ox, oy, oz, dx, dy, dz, spheres, margin):
     """Whether the ray ``o + t d`` (t > 0) meets any of the spheres (G, 4) — rows
     ``(cx, cy, cz, radius)`` — grown by the relative `margin` (and `margin` mm).
@@ -315,7 +341,7 @@ def ray_near_spheres(ox, oy, oz, dx, dy, dz, spheres, margin):
     return False
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def rays_near_spheres(origin, directions, spheres, margin, out):
     """:func:`ray_near_spheres` for the rays from `origin` along each of the `directions`
     (N, 3), into boolean `out` (N,)."""

@@ -64,14 +64,14 @@ def emitter_positions(n_lightings: int, rig_truth, rng: np.random.Generator) -> 
     return apply_transform(rig_truth.T_s_to_wcs, positions_s)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reflect(dx, dy, dz, nx, ny, nz):
     """Mirror direction of `d` about the normal `n` (either orientation)."""
     k = 2.0 * (dx * nx + dy * ny + dz * nz)
     return dx - k * nx, dy - k * ny, dz - k * nz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def refract(dx, dy, dz, nx, ny, nz, n1, n2):
     """Snell refraction of direction `d` at a surface with normal `n` facing the ray.
 
@@ -101,7 +101,7 @@ def refract(dx, dy, dz, nx, ny, nz, n1, n2):
     return True, eta * dx + k * nx, eta * dy + k * ny, eta * dz + k * nz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fresnel_dielectric(cos_i, n1, n2):
     """Exact Fresnel reflectance of unpolarised light at a dielectric interface.
 
@@ -128,13 +128,13 @@ def fresnel_dielectric(cos_i, n1, n2):
     return 0.5 * (r_s * r_s + r_p * r_p)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lambert(nx, ny, nz, lx, ly, lz):
     """Lambert factor ``max(0, n · l)`` for a unit normal and unit direction to the light."""
     return max(0.0, nx * lx + ny * ly + nz * lz)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def blinn_phong(nx, ny, nz, vx, vy, vz, lx, ly, lz, shininess):
     """Blinn-Phong highlight ``(n · h)^s`` with the half vector of view `v` and light `l`.
 
