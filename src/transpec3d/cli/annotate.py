@@ -65,6 +65,10 @@ def annotate_command(capture, rig_path, out, workers, scheduler, raster_filter, 
     \b
     Example: transpec3d annotate capture --rig capture/rig.yaml -o dataset --workers 2
     """
+    if scheduler in (None, "local") and workers != 1:
+        from transpec3d.pipeline._pool import start_default_pool
+
+        start_default_pool("transpec3d.pipeline.annotate")  # it imports while this process does
     from transpec3d.annotate.params import AnnotateParams
     from transpec3d.pipeline.annotate import annotate_capture
 

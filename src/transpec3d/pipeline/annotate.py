@@ -42,7 +42,7 @@ from transpec3d.io.atomic import write_bytes_atomic
 from transpec3d.io.outdir import output_errors, refuse_overlap
 from transpec3d.pipeline.check import refuse_unsound_capture
 from transpec3d.pipeline._pool import Placement, refuse_unusable_scheduler, run_tasks, \
-    scheduler_address, worker_count
+    scheduler_address, start_fork_server, worker_count
 from transpec3d.pipeline._resume import reusable_entries, write_sorted_manifest
 from transpec3d.pipeline.annotate_summary import (
     LRCheck,
@@ -160,6 +160,10 @@ def annotate_capture(capture_dir, rig_path, out_dir, params: AnnotateParams | No
                                         "(its workers are the scheduler's)")
     workers = worker_count(workers)
     refuse_unusable_scheduler(scheduler)
+    if scheduler is None and workers > 1:
+        # the pool's fork server imports this module (a second of CPU) while the capture is
+        # checked; it writes nothing
+        start_fork_server(__name__)
     jobs = refuse_unsound_capture(capture_dir, rig_path, purpose="annotate").jobs
     settings = read_capture_settings(capture_dir, background)
     rig_path = Path(rig_path)
