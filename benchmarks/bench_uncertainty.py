@@ -25,16 +25,18 @@ Prints, over all scored pixels (seeds and scenes pooled):
 - each source's share of the total variance (``UncertaintyComponents.shares()``);
 - the bootstrap's check: per rig parameter, the true rig's z-score in each seed's sample
   cloud ((true - calibrated) / std of the samples) and their RMS over the seeds (~1);
-- annotate's time with the uncertainty against without (target <= 1.3x);
+- annotate's time with the uncertainty against without (target <= 1.3x), CPU and wall,
+  medians of :data:`TIMING_RUNS` interleaved runs (alone with ``--timing-only``);
 - the calibrated rig's empirical error budget by component (``_error_budget.py``).
 
-Usage: ``python benchmarks/bench_uncertainty.py [--scenes N] [--seeds N]``.
+Usage: ``python benchmarks/bench_uncertainty.py [--scenes N] [--seeds N] [--timing-only]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import statistics
 import sys
 import time
 from dataclasses import replace
@@ -57,8 +59,9 @@ TIME_RATIO_TARGET = 1.3
 #: |GT - truth| above this is not an error u can describe: the ground truth shows another
 #: surface than the truth there (px).
 GROSS_ERROR_PX = 1.0
-#: Scenes annotated for the timing and for the error budget.
+#: Scenes annotated for the timing and for the error budget, and the timing's runs.
 TIMING_SCENES = 5
+TIMING_RUNS = 5
 BUDGET_SCENES = 3
 NOMINAL_LEVELS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
 ROOT = OUT / "uncertainty"
@@ -68,10 +71,15 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=SCENES)
     parser.add_argument("--seeds", type=int, default=SEEDS)
+    parser.add_argument("--timing-only", action="store_true",
+                        help="only annotate's time with the uncertainty against without")
     args = parser.parse_args(argv)
     from transpec3d.rig.rigfile import load_rig
 
     scenes_capture = simulated(ROOT / "scenes_seed0", args.scenes, 0)
+    if args.timing_only:
+        return 0 if print_timing(scenes_capture, calibrated(scenes_capture,
+                                                            ROOT / "rig_seed0.yaml")) else 1
     truth = load_rig(scenes_capture / "truth" / "rig.yaml")
     rigs, tags = {}, {}
     for seed in range(args.seeds):
@@ -345,19 +353,25 @@ def print_timing(capture: Path, rig) -> bool:
     maps = rectification_maps(rig.sensor2)
     scenes = [read_scene(settings, job, None, rig.sensor2.raw_size)
               for job in scene_jobs(capture)[:TIMING_SCENES]]
-    seconds = {True: [], False: []}
-    for _ in range(3):
+    annotate_scene(scenes[0], rig, AnnotateParams(), maps=maps)  # caches and kernels warm
+    seconds = {(clock, with_uncertainty): [] for clock in ("CPU", "wall")
+               for with_uncertainty in (False, True)}
+    for _ in range(TIMING_RUNS):  # interleaved: both see the same load of the machine
         for with_uncertainty in (False, True):
             params = AnnotateParams(uncertainty=with_uncertainty)
-            start = time.process_time()
+            cpu, wall = time.process_time(), time.perf_counter()
             for scene in scenes:
                 annotate_scene(scene, rig, params, maps=maps)
-            seconds[with_uncertainty].append(time.process_time() - start)
-    ratio = min(seconds[True]) / min(seconds[False])
-    ok = ratio <= TIME_RATIO_TARGET
-    print(f"annotate CPU time, {TIMING_SCENES} scenes: {min(seconds[False]):.2f} s without, "
-          f"{min(seconds[True]):.2f} s with the uncertainty: {ratio:.2f}x "
-          f"(target <= {TIME_RATIO_TARGET})  {'ok' if ok else 'SLOW'}")
+            seconds["CPU", with_uncertainty].append(time.process_time() - cpu)
+            seconds["wall", with_uncertainty].append(time.perf_counter() - wall)
+    ok = True
+    for clock in ("CPU", "wall"):
+        without, with_ = (statistics.median(seconds[clock, flag]) for flag in (False, True))
+        ratio = with_ / without
+        ok &= ratio <= TIME_RATIO_TARGET
+        print(f"annotate {clock} time, {TIMING_SCENES} scenes, median of {TIMING_RUNS}: "
+              f"{without:.2f} s without, {with_:.2f} s with the uncertainty: {ratio:.2f}x "
+              f"(target <= {TIME_RATIO_TARGET})  {'ok' if ratio <= TIME_RATIO_TARGET else 'SLOW'}")
     return ok
 
 
