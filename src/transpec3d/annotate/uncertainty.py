@@ -719,11 +719,11 @@ def occlusion_edge_bounds(disparity0, radius_px: float) -> np.ndarray:
     finite = np.isfinite(disparity0)
     if steps < 1 or not finite.any():
         return bound
-    rows, columns = np.nonzero(finite)
+    (first_row, end_row), (first_column, end_column) = _extent(finite)
     # only the box of the pixels with ground truth (and the steps around it) is searched
-    top, left = max(rows.min() - steps - 1, 0), max(columns.min() - steps - 1, 0)
-    bottom = min(rows.max() + steps + 2, height)
-    right = min(columns.max() + steps + 2, width)
+    top, left = max(first_row - steps - 1, 0), max(first_column - steps - 1, 0)
+    bottom = min(end_row + steps + 1, height)
+    right = min(end_column + steps + 1, width)
     pad = steps + 1
     box = np.pad(np.asarray(disparity0[top:bottom, left:right], dtype=float), pad,
                  constant_values=np.nan)
@@ -784,8 +784,8 @@ def _sampled_fields(valid, evaluate, stride):
     pixel and interpolated bilinearly (over the valid nodes) to all valid pixels; a pixel
     without a valid node around it is evaluated itself. Returns (K, H, W), 0 off `valid`."""
     height, width = valid.shape
-    rows, columns = np.nonzero(valid)
     if min(height, width) < 2:  # no cells to interpolate in
+        rows, columns = np.nonzero(valid)
         values = evaluate(rows, columns)
         fields = np.zeros((len(values), height, width))
         fields[:, rows, columns] = values
@@ -796,26 +796,42 @@ def _sampled_fields(valid, evaluate, stride):
     node_values = evaluate(grid_rows[node_valid], grid_columns[node_valid])
     nodes = np.zeros((len(node_values), *grid_rows.shape))
     nodes[:, node_valid] = node_values
+    # The weights are separable: computed per row and per column of the valid pixels' box.
+    (first_row, end_row), (first_column, end_column) = _extent(valid)
+    rows, columns = np.arange(first_row, end_row), np.arange(first_column, end_column)
     top = np.minimum(np.searchsorted(node_rows, rows, side="right") - 1, len(node_rows) - 2)
     left = np.minimum(np.searchsorted(node_columns, columns, side="right") - 1,
                       len(node_columns) - 2)
-    fy = (rows - node_rows[top]) / (node_rows[top + 1] - node_rows[top])
-    fx = (columns - node_columns[left]) / (node_columns[left + 1] - node_columns[left])
-    weighted = np.zeros((len(nodes), len(rows)))
-    weights = np.zeros(len(rows))
+    fy = ((rows - node_rows[top]) / (node_rows[top + 1] - node_rows[top]))[:, None]
+    fx = ((columns - node_columns[left]) / (node_columns[left + 1] - node_columns[left]))
+    weighted = np.zeros((len(nodes), len(rows), len(columns)))
+    weights = np.zeros((len(rows), len(columns)))
     for dy, wy in ((0, 1 - fy), (1, fy)):
         for dx, wx in ((0, 1 - fx), (1, fx)):
-            weight = wy * wx * node_valid[top + dy, left + dx]
-            weighted += weight * nodes[:, top + dy, left + dx]
+            weight = wy * wx * node_valid[top + dy][:, left + dx]
+            weighted += weight * nodes[:, top + dy][:, :, left + dx]
             weights += weight
-    lonely = weights <= 1e-12
-    values = np.empty_like(weighted)
-    values[:, ~lonely] = weighted[:, ~lonely] / weights[~lonely]
-    if lonely.any():
-        values[:, lonely] = evaluate(rows[lonely], columns[lonely])
+    box_valid = valid[first_row:end_row, first_column:end_column]
+    lonely = box_valid & (weights <= 1e-12)
     fields = np.zeros((len(nodes), height, width))
-    fields[:, rows, columns] = values
+    box = fields[:, first_row:end_row, first_column:end_column]
+    with np.errstate(invalid="ignore", divide="ignore"):  # where no node weighs: not used
+        np.divide(weighted, weights, out=box, where=box_valid & ~lonely)
+    if lonely.any():
+        lonely_rows, lonely_columns = np.nonzero(lonely)
+        box[:, lonely_rows, lonely_columns] = evaluate(lonely_rows + first_row,
+                                                       lonely_columns + first_column)
     return fields
+
+
+def _extent(mask):
+    """``((first_row, end_row), (first_column, end_column))`` of the True pixels of `mask`
+    (H, W), which has some."""
+    extent = []
+    for axis in (1, 0):
+        indices = np.flatnonzero(mask.any(axis=axis))
+        extent.append((int(indices[0]), int(indices[-1]) + 1))
+    return tuple(extent)
 
 
 def _nodes(size, stride):
