@@ -1,6 +1,13 @@
 import numpy as np
 
-from transpec3d.geometry.segment import connected_components, remove_planes, segment_spheres
+from scipy.spatial import cKDTree
+
+from transpec3d.geometry.segment import (
+    connected_components,
+    remove_planes,
+    segment_spheres,
+    typical_spacing,
+)
 from transpec3d.geometry.transform import apply_transform
 
 import synthetic_rig as synthetic
@@ -40,3 +47,21 @@ def test_a_cylinder_strip_is_not_a_plane():
     rod = np.column_stack([length.ravel(), 3 * np.cos(angle.ravel()), 3 * np.sin(angle.ravel())])
     planes, remaining = remove_planes(rod, 0.45)
     assert planes == [] and remaining.all()
+
+
+def _median_nearest(points):
+    return float(np.median(cKDTree(points).query(points, k=2)[0][:, 1]))
+
+
+def test_typical_spacing_is_the_median_nearest_neighbour_distance():
+    rng = np.random.default_rng(3)
+    grid = np.stack(np.meshgrid(np.arange(100.0), np.arange(60.0), [0.0]), -1).reshape(-1, 3)
+    noisy = grid + rng.normal(0.0, 0.05, grid.shape)
+    assert typical_spacing(noisy) == _median_nearest(noisy)
+    # every fourth point (the sample that bounds the search) has a partner 0.01 mm away; the
+    # other half of the points are a grid 1 mm apart, beyond the bound: searched in full
+    close = rng.uniform(0.0, 500.0, (1000, 3))
+    pairs = np.stack([close, close + [0.01, 0.0, 0.0]], axis=1)
+    spread = grid[:2000].reshape(1000, 2, 3) + [1000.0, 0.0, 0.0]
+    points = np.concatenate([pairs, spread], axis=1).reshape(-1, 3)
+    assert typical_spacing(points) == _median_nearest(points) > 0.01

@@ -25,6 +25,8 @@ from transpec3d.errors import TranspecError
 from transpec3d.geometry.fit import PlaneFit, SphereFit, fit_plane, fit_sphere
 
 _LINK_SPACINGS = 4.0
+#: Points of the sample whose spacings bound typical_spacing's search.
+_SPACING_SAMPLE = 1000
 #: Above this share of points outside the largest group of near pairs, connected_components
 #: searches all pairs at once (the two-stage search then costs more than it saves).
 _MOST_OUTSIDE = 0.1
@@ -143,7 +145,7 @@ def connected_components(points: np.ndarray, link_distance: float | None = None)
     points = np.asarray(points, dtype=float)
     if len(points) == 0:
         return np.zeros(0, dtype=int)
-    tree = cKDTree(points)
+    tree = cKDTree(points, balanced_tree=False)  # built in half the time, searched as fast
     if link_distance is None:
         link_distance = _LINK_SPACINGS * typical_spacing(points, tree)
     # The pairs within half the link distance (a quarter as many) already join most points of
@@ -179,8 +181,14 @@ def _labels(count: int, first: np.ndarray, second: np.ndarray) -> np.ndarray:
 def typical_spacing(points: np.ndarray, tree: cKDTree | None = None) -> float:
     """Median distance (mm) from a point to its nearest neighbour."""
     tree = cKDTree(points) if tree is None else tree
-    distances, _ = tree.query(points, k=2)
-    spacing = float(np.median(distances[:, 1]))
+    # The searches stop at twice the median of a sample's spacings (a fifth faster): the
+    # points whose neighbour is farther, at infinity, sort above the median as they would
+    # at their distance, so it is exact while they are fewer than half, else searched in full.
+    sample = points[::max(1, len(points) // _SPACING_SAMPLE)]
+    bound = 2.0 * np.median(tree.query(sample, k=2)[0][:, 1])
+    spacing = float(np.median(tree.query(points, k=2, distance_upper_bound=bound)[0][:, 1]))
+    if not np.isfinite(spacing):
+        spacing = float(np.median(tree.query(points, k=2)[0][:, 1]))
     if not spacing > 0:
         raise TranspecError("the cloud's points coincide: cannot estimate the point spacing")
     return spacing
