@@ -793,9 +793,6 @@ def _sampled_fields(valid, evaluate, stride):
     node_rows, node_columns = _nodes(height, stride), _nodes(width, stride)
     grid_rows, grid_columns = np.meshgrid(node_rows, node_columns, indexing="ij")
     node_valid = valid[grid_rows, grid_columns]
-    node_values = evaluate(grid_rows[node_valid], grid_columns[node_valid])
-    nodes = np.zeros((len(node_values), *grid_rows.shape))
-    nodes[:, node_valid] = node_values
     # The weights are separable: computed per row and per column of the valid pixels' box.
     (first_row, end_row), (first_column, end_column) = _extent(valid)
     rows, columns = np.arange(first_row, end_row), np.arange(first_column, end_column)
@@ -804,23 +801,29 @@ def _sampled_fields(valid, evaluate, stride):
                       len(node_columns) - 2)
     fy = ((rows - node_rows[top]) / (node_rows[top + 1] - node_rows[top]))[:, None]
     fx = ((columns - node_columns[left]) / (node_columns[left + 1] - node_columns[left]))
-    weighted = np.zeros((len(nodes), len(rows), len(columns)))
-    weights = np.zeros((len(rows), len(columns)))
+    corners, weights = [], np.zeros((len(rows), len(columns)))
     for dy, wy in ((0, 1 - fy), (1, fy)):
         for dx, wx in ((0, 1 - fx), (1, fx)):
             weight = wy * wx * node_valid[top + dy][:, left + dx]
-            weighted += weight * nodes[:, top + dy][:, :, left + dx]
+            corners.append((top + dy, left + dx, weight))
             weights += weight
     box_valid = valid[first_row:end_row, first_column:end_column]
-    lonely = box_valid & (weights <= 1e-12)
+    lonely_rows, lonely_columns = np.nonzero(box_valid & (weights <= 1e-12))
+    # the nodes and the pixels without a node around them in one evaluation
+    node_count = np.count_nonzero(node_valid)
+    values = evaluate(np.concatenate([grid_rows[node_valid], lonely_rows + first_row]),
+                      np.concatenate([grid_columns[node_valid],
+                                      lonely_columns + first_column]))
+    nodes = np.zeros((len(values), *grid_rows.shape))
+    nodes[:, node_valid] = values[:, :node_count]
+    weighted = np.zeros((len(nodes), len(rows), len(columns)))
+    for corner_rows, corner_columns, weight in corners:
+        weighted += weight * nodes[:, corner_rows][:, :, corner_columns]
     fields = np.zeros((len(nodes), height, width))
     box = fields[:, first_row:end_row, first_column:end_column]
     with np.errstate(invalid="ignore", divide="ignore"):  # where no node weighs: not used
-        np.divide(weighted, weights, out=box, where=box_valid & ~lonely)
-    if lonely.any():
-        lonely_rows, lonely_columns = np.nonzero(lonely)
-        box[:, lonely_rows, lonely_columns] = evaluate(lonely_rows + first_row,
-                                                       lonely_columns + first_column)
+        np.divide(weighted, weights, out=box, where=box_valid & (weights > 1e-12))
+    box[:, lonely_rows, lonely_columns] = values[:, node_count:]
     return fields
 
 
