@@ -226,6 +226,21 @@ def test_exposure_noise_statistics_and_clipping():
     assert np.all(expose(np.full((4, 4), 5.0, np.float32), rng) == 255)
 
 
+def test_exposure_is_the_noise_model_bit_for_bit():
+    # the kernel against the model written in numpy, negatives, highlights and halves included
+    radiance = np.random.default_rng(1).uniform(-0.2, 1.3, (60, 70)).astype(np.float32)
+    radiance[0, :4] = np.array([0.5, 1.5, 2.5, 254.5], np.float32) / EXPOSURE_DN
+    for read_noise, full_well in ((1.0, 10000.0), (0.0, 10000.0), (2.5, 500.0)):
+        draws = np.random.default_rng(3).standard_normal(radiance.shape)
+        signal = EXPOSURE_DN * radiance.astype(float)
+        sigma = np.sqrt(np.clip(signal, 0, 255) * (255 / full_well) + read_noise ** 2)
+        noisy = signal + sigma * draws
+        expected = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+        image = expose(radiance, np.random.default_rng(3), read_noise_dn=read_noise,
+                       full_well_electrons=full_well)
+        np.testing.assert_array_equal(image, expected)
+
+
 def test_raw_rays_reproject_onto_the_pixel_centres(rig):
     calib = rig.sensor2
     directions = raw_camera_directions(calib.K1, calib.D1, calib.raw_size)

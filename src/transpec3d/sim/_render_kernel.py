@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from transpec3d.sim._trace_kernel import first_hit, ray_near_spheres, spread_stride
@@ -489,3 +490,20 @@ def trace_main_paths(origin, directions, kind, to_local, params, prim_material, 
         n_refracted[r] = refracted
         n_mirrored[r] = mirrored
 
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def expose_pixels(radiance, normal_draws, exposure_dn, shot_variance_per_dn, read_variance,
+                  out):
+    """Noisy 8-bit grey values of radiance values (N,), for :func:`..render.expose`.
+
+    Grey value ``exposure_dn · radiance`` plus ``sigma · normal_draws`` with
+    ``sigma² = clip(signal, 0, 255) · shot_variance_per_dn + read_variance``, rounded half
+    to even and clipped to [0, 255] into uint8 `out` (N,): numpy's arithmetic in numpy's
+    order (no fused multiply-add), one pass over the pixels on every thread.
+    """
+    for i in prange(radiance.shape[0]):
+        signal = exposure_dn * radiance[i]
+        sigma = math.sqrt(min(max(signal, 0.0), 255.0) * shot_variance_per_dn + read_variance)
+        grey = np.rint(signal + sigma * normal_draws[i])
+        out[i] = np.uint8(min(max(grey, 0.0), 255.0))

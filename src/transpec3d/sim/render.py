@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from transpec3d.sim._render_kernel import (BACKGROUND_TRACED, background_surfaces,
-                                           render_radiance)
+                                           expose_pixels, render_radiance)
 from transpec3d.sim.camera_scale import scaled_camera
 from transpec3d.sim.lighting import emitter_positions  # noqa: F401  (API of the renderer)
 from transpec3d.sim.trace import (NEAR_MARGIN, PackedScene, background_key, background_only,
@@ -265,11 +265,12 @@ def expose(radiance: np.ndarray, rng: np.random.Generator, *,
     ``signal · 255 / full_well + read_noise²`` (shot and read noise, in grey values),
     rounded and clipped to [0, 255].
     """
-    signal = EXPOSURE_DN * radiance.astype(float)
-    sigma = np.sqrt(np.clip(signal, 0.0, 255.0) * (255.0 / full_well_electrons)
-                    + read_noise_dn ** 2)
-    noisy = signal + sigma * rng.standard_normal(signal.shape)
-    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+    radiance = np.ascontiguousarray(radiance)
+    draws = rng.standard_normal(radiance.shape)
+    grey = np.empty(radiance.shape, dtype=np.uint8)
+    expose_pixels(radiance.reshape(-1), draws.reshape(-1), EXPOSURE_DN,
+                  255.0 / full_well_electrons, float(read_noise_dn) ** 2, grey.reshape(-1))
+    return grey
 
 
 def raw_camera_directions(K, D, size, step: int = 1) -> np.ndarray:
