@@ -8,7 +8,8 @@ both simulated once into ``bench_out/`` and reused. It prints the median wall ti
 ``--runs`` runs beside the target and the issue's "today" figure (exit status 1 if one is
 missed), the CPU seconds of the process and of its pool's workers (sampled from ``/proc``
 every 0.2 s: the measure the others' load disturbs least; a worker's last 0.2 s can be
-missed) and the load average.
+missed) and the load average; then the last run's rig against the capture's true rig (the
+demo's figures), which a faster calibration must leave as they are.
 
 Then the median of several runs for: a RANSAC sphere fit on a 20 000-point ball cap with
 1 % outliers; segmenting a 0.37 Mpx sensor1-sized cloud (background plane, base plate and
@@ -30,8 +31,11 @@ import numpy as np
 
 from transpec3d.geometry.fit import fit_sphere
 from transpec3d.geometry.segment import segment_spheres
-from transpec3d.pipeline.demo import DemoParams
+from transpec3d.io.yamlio import load_yaml
+from transpec3d.pipeline.demo import DemoParams, _volume_points
 from transpec3d.rig.axis import turning_axis
+from transpec3d.rig.rigfile import load_rig
+from transpec3d.sim.truth_compare import rig_errors
 
 from _captures import OUT, ensure_capture
 from _timing import median_seconds
@@ -77,29 +81,48 @@ def capture_of(name: str) -> Path:
     return ensure_capture(OUT / "annotate_capture", 20, 6)
 
 
-def timed_calibrate(capture: Path) -> tuple[float, float]:
-    """Wall seconds of one ``transpec3d calibrate`` process, and the CPU seconds of it and
-    its descendants (the fork server and the pool's workers) sampled from ``/proc``."""
-    with tempfile.TemporaryDirectory() as folder, WorkerUsage() as usage:
+def timed_calibrate(capture: Path, rig: Path) -> tuple[float, float]:
+    """Wall seconds of one ``transpec3d calibrate`` process writing `rig`, and the CPU
+    seconds of it and its descendants (the fork server and the pool's workers) sampled from
+    ``/proc``."""
+    with WorkerUsage() as usage:
         start = time.perf_counter()
         subprocess.run([str(Path(sys.executable).with_name("transpec3d")), "calibrate",
-                        str(capture), "-o", str(Path(folder) / "rig.yaml"), "--quiet"],
+                        str(capture), "-o", str(rig), "--quiet"],
                        check=True, stdout=subprocess.DEVNULL)
         wall = time.perf_counter() - start
     return wall, sum(usage.cpu_seconds.values())
+
+
+def rig_against_truth(capture: Path, rig: Path) -> str:
+    """The calibrated rig's errors against the capture's true rig, as the demo prints them
+    (the end-to-end figures at table angle 0)."""
+    errors = rig_errors(load_rig(rig), load_rig(capture / "truth" / "rig.yaml"),
+                        _volume_points(load_yaml(capture / "capture.yaml")), 0.0)
+    return (f"axis direction {errors['axis_direction_deg']:.4f}°, offset "
+            f"{1000 * errors['axis_offset_mm']:.1f} µm, Δα {errors['delta_alpha_deg']:+.4f}°, "
+            f"wcs in sensor1 {1000 * errors['wcs_gt_mm']:.1f} µm / {errors['wcs_gt_deg']:.4f}°, "
+            f"in sensor2 {1000 * errors['wcs_s_mm']:.1f} µm / {errors['wcs_s_deg']:.4f}°, focal "
+            f"{errors['focal_px']:+.3f} px, baseline {errors['baseline_mm']:+.4f} mm; end to end "
+            f"|Δx| ≤ {errors['x_px']:.3f}, |Δy| ≤ {errors['y_px']:.3f}, "
+            f"|Δd| ≤ {errors['disparity_px']:.3f} px")
 
 
 def bench_capture(name: str, runs: int) -> bool:
     """Print one capture's figures; whether its target was met."""
     capture = capture_of(name)
     target, today = CAPTURES[name]
-    walls, cpus = zip(*(timed_calibrate(capture) for _ in range(runs)))
+    with tempfile.TemporaryDirectory() as folder:
+        rig = Path(folder) / "rig.yaml"
+        walls, cpus = zip(*(timed_calibrate(capture, rig) for _ in range(runs)))
+        against_truth = rig_against_truth(capture, rig)
     wall = statistics.median(walls)
     print(f"calibrate, {name} capture: {wall:6.1f} s wall (median of {runs}: "
           f"{', '.join(f'{w:.1f}' for w in walls)}), {statistics.median(cpus):.1f} CPU s "
           "(process and workers); "
           f"target <= {target:.0f} s {'met' if wall <= target else 'MISSED'}; "
           f"issue 18 today {today}; load average {os.getloadavg()[0]:.1f}", flush=True)
+    print(f"  rig vs the true rig: {against_truth}", flush=True)
     return wall <= target
 
 
