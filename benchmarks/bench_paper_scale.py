@@ -20,11 +20,13 @@ shared, and wall time follows how much of the cores the others leave), the CPU s
 worker processes (the measure that the others' load disturbs least), that figure over 2
 cores and per image set beside :data:`CPU_TARGET_MS` (the CPU per image set that two free
 cores turn into the target), the CPU seconds of this process (the capture check and the
-manifest; the sampling's own left out), the seconds per stage in the workers summed over the
-scenes (wall clock in each worker: close to its CPU time unless the machine is overloaded),
-the largest peak resident memory (``VmHWM``) of a worker and the data set's size. CPU time
-and memory are sampled from ``/proc`` while the workers run (every 0.2 s; a worker's last
-0.2 s can be missed).
+manifest; the sampling's own left out), the wall-clock seconds and this process's CPU
+seconds before the tasks go to the pool (the capture check, the rig, the manifest; the
+pool's fork server imports meanwhile; the pool's start follows), the seconds per stage in
+the workers summed over the scenes (wall clock in each worker: close to its CPU time unless
+the machine is overloaded), the largest peak resident memory (``VmHWM``) of a worker and the
+data set's size. CPU time and memory are sampled from ``/proc`` while the workers run (every
+0.2 s; a worker's last 0.2 s can be missed).
 
 ``--scenes N`` annotates the first N scenes of such a capture instead (their lightings as in
 the full one, in ``bench_out/paper_scale_capture_<N>``), to try a change quickly: compare the
@@ -145,6 +147,19 @@ class WorkerUsage:
             self.own_cpu_seconds = time.thread_time()
 
 
+class BeforeTheTasks:
+    """A ``progress`` callback of ``annotate_capture`` that notes the wall-clock seconds since
+    it was made and this process's CPU seconds when the tasks are about to be handed out."""
+
+    def __init__(self):
+        self._start = time.perf_counter()
+        self.wall = self.cpu = float("nan")
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if stage.startswith("annotating "):
+            self.wall, self.cpu = time.perf_counter() - self._start, _own_cpu_seconds()
+
+
 def _cpu_seconds(pid: int) -> float | None:
     """User + system CPU seconds of a process so far (``/proc/<pid>/stat``)."""
     try:
@@ -200,12 +215,16 @@ def main(argv=None) -> int:
     dataset = OUT / "paper_scale_dataset"
 
     walls, stages, peaks, loads, cpus, main_cpus, sizes = [], [], [], [], [], [], []
+    befores = []
     for _ in range(args.runs):
         shutil.rmtree(dataset, ignore_errors=True)
         main_cpu = _own_cpu_seconds()
+        before = BeforeTheTasks()
         with WorkerUsage() as usage:
-            result = annotate_capture(capture, rig, dataset, workers=args.workers)
+            result = annotate_capture(capture, rig, dataset, workers=args.workers,
+                                      progress=before)
         main_cpus.append(_own_cpu_seconds() - main_cpu - usage.own_cpu_seconds)
+        befores.append((before.wall, before.cpu - main_cpu))
         loads.append(os.getloadavg()[0])
         assert len(result.annotated) == len(counts) and not result.skipped, "scenes were kept"
         workers = {int(name.split()[1]) for name in result.placement.tasks_per_worker}
@@ -233,6 +252,9 @@ def main(argv=None) -> int:
           f"<= {CPU_TARGET_MS:.0f} ms meets the target on 2 free cores), "
           f"{cpu_total / 2:.0f} s over 2 cores; this process {statistics.median(main_cpus):.1f} s "
           "(without the sampling)")
+    print(f"  before the tasks go to the pool (the capture check, the rig, the manifest): "
+          f"{statistics.median(wall for wall, _ in befores):.2f} s, this process's CPU "
+          f"{statistics.median(cpu for _, cpu in befores):.2f} s")
     print(f"  peak memory per worker {peak:.0f} MB   (target <= {TARGET_PEAK_MB:.0f} MB)  "
           f"{'ok' if peak <= TARGET_PEAK_MB else 'HIGH'}")
     print(f"  data set {statistics.median(sizes) / 1e9:.2f} GB")
