@@ -44,10 +44,11 @@ $(KERNELS): $(STAMP) $(KERNEL_SOURCES)
 demo: $(KERNELS)
 	$(VENV)/bin/transpec3d demo --out $(DEMO_OUT)
 
-# One module per worker (loadscope), so that a module's shared fixtures are built once;
+# One module per worker (loadscope), so that a module's shared fixtures are built once, the
+# slowest modules first (tests/conftest.py; xdist would start those with most tests);
 # one OpenBLAS thread each, since the workers already fill the cores.
 test: $(KERNELS)
-	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -n auto --dist loadscope
+	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -n auto --dist loadscope --no-loadscope-reorder
 
 bench: $(KERNELS)
 	$(PY) benchmarks/run_all.py
