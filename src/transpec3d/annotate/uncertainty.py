@@ -678,7 +678,7 @@ def scene_uncertainty(disparity0, terms: PointTerms, fill0, rig: Rig, table_angl
     variances = {"sensor1_noise": noise}
     if model.materials:
         factor, bias = model.material_maps(materials0, valid.shape)
-        noise *= np.square(factor)
+        noise *= np.square(factor, out=factor)
         if terms.sensor1_sensitivity is not None:
             sensitivity = terms.sensor1_sensitivity
             np.copyto(sensitivity, 0.0, where=off_sensor1)
