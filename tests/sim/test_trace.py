@@ -176,3 +176,14 @@ def test_raw_camera_rays_reproject_through_the_distortion():
     projected, _ = cv2.projectPoints(directions, np.zeros(3), np.zeros(3), K, D)
     ys, xs = np.divmod(np.arange(80 * 60), 80)
     assert np.allclose(projected.reshape(-1, 2), np.column_stack([xs, ys]), atol=1e-6)
+
+
+@pytest.mark.parametrize("count", [0, 1, 2, 3, 10, 1958, 4096])
+def test_spread_stride_visits_every_block_once_and_shares_each_part(count):
+    from transpec3d.sim._trace_kernel import spread_stride
+
+    order = (np.arange(count) * spread_stride(count)) % count
+    assert np.array_equal(np.sort(order), np.arange(count))
+    if count >= 1000:  # a thread's run of j (here the first half) covers each tenth alike
+        tenths = np.bincount(order[:count // 2] * 10 // count, minlength=10)
+        assert tenths.min() >= 0.9 * count / 20 and tenths.max() <= 1.1 * count / 20
