@@ -9,23 +9,26 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "_support"))
 
-#: The modules that take longest, slowest first (``--durations`` of the whole suite). `make
+#: The modules that take longest, about slowest first (``--durations`` of the suite). `make
 #: test` gives each xdist worker whole modules in collection order (``--dist loadscope
 #: --no-loadscope-reorder``): started first, none of them is still running on one worker
-#: when the others have finished.
+#: when the others have finished. test_hardening, whose bombs must fail within seconds of a
+#: valid run, comes after those that run beside test_cluster's Dask worker processes.
 SLOWEST_MODULES = (
     "tests/pipeline/test_cluster.py",
-    "tests/cli/test_outputs.py",
-    "tests/cli/test_hardening.py",
     "tests/stereo/test_calibrate.py",
     "tests/pipeline/test_demo.py",
-    "tests/pipeline/test_report.py",
+    "tests/cli/test_outputs.py",
     "tests/cli/test_unix.py",
-    "tests/pipeline/test_calibrate.py",
-    "tests/cli/test_mutations.py",
-    "tests/pipeline/test_annotate.py",
-    "tests/cli/test_calibrate.py",
     "tests/pipeline/test_calibrate_bootstrap.py",
+    "tests/cli/test_hardening.py",
+    "tests/cli/test_mutations.py",
+    "tests/pipeline/test_calibrate.py",
+    "tests/rig/test_bootstrap.py",
+    "tests/sim/test_catalog.py",
+    "tests/pipeline/test_report.py",
+    "tests/pipeline/test_annotate.py",
+    "tests/sim/test_truth.py",
 )
 
 
