@@ -185,12 +185,16 @@ def test_annotate_refuses_a_scene_folder_that_is_a_link(capture, tmp_path, capsy
 
 
 @pytest.mark.parametrize("target", ["capture.yaml", "scenes/x.yaml", "missing/rig.yaml"])
-def test_calibrate_checks_its_output_before_calibrating(capture, capsys, target):
+def test_calibrate_checks_its_output_before_calibrating(capture, capsys, target, monkeypatch):
     root, _ = capture
     before = checksums(root)
-    started = time.perf_counter()
+
+    def calibration_started(*args, **kwargs):
+        raise AssertionError("the capture was read before the output was checked")
+
+    monkeypatch.setattr("transpec3d.pipeline.calibrate.refuse_unsound_capture",
+                        calibration_started)
     assert main(["calibrate", str(root), "-o", str(root / target)]) == 2
-    assert time.perf_counter() - started < 2.0  # no calibration was run
     one_error_line(capsys, str(root / target))
     assert checksums(root) == before
 
