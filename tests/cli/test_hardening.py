@@ -57,7 +57,7 @@ from transpec3d.io.pfm import write_pfm
 import synthetic_capture as sc
 from full_disk import tiny_tmpfs
 
-BOMB_SECONDS = 2.0
+BOMB_SECONDS = 2.0  # CPU seconds a refused bomb may cost beyond the valid input's run
 BOMB_EXTRA_MB = 200
 
 
@@ -116,16 +116,19 @@ def npy_header_only(shape) -> bytes:
 
 
 def run_measured(args: list[str]) -> tuple[int, str, float, float]:
-    """Run the CLI in a child; exit status, stderr, seconds and the child's peak RSS (MB)."""
+    """Run the CLI in a child; exit status, stderr, the child's CPU seconds and peak RSS (MB).
+
+    CPU seconds rather than wall-clock ones: a bomb's cost is the work it makes us do, and the
+    other processes of a loaded machine (the test suite's own workers) do not add to it.
+    """
     wrapper = textwrap.dedent("""
-        import json, resource, subprocess, sys, time
-        start = time.perf_counter()
+        import json, resource, subprocess, sys
         done = subprocess.run([sys.executable, "-c",
                                "from transpec3d.cli import entry_point; entry_point()",
                                *sys.argv[1:]], capture_output=True, text=True)
-        seconds = time.perf_counter() - start
-        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-        print(json.dumps([done.returncode, done.stderr, seconds, peak]))
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        print(json.dumps([done.returncode, done.stderr, usage.ru_utime + usage.ru_stime,
+                          usage.ru_maxrss / 1024]))
     """)
     done = subprocess.run([sys.executable, "-c", wrapper, *args], capture_output=True,
                           text=True, check=True)
@@ -135,8 +138,8 @@ def run_measured(args: list[str]) -> tuple[int, str, float, float]:
 def assert_fails_fast(bomb_args, baseline_args, needle):
     base_status, base_err, base_seconds, base_mb = run_measured(baseline_args)
     status, err, seconds, peak_mb = run_measured(bomb_args)
-    print(f"{bomb_args[0]} bomb: {seconds:.2f} s, {peak_mb:.0f} MB peak; "
-          f"baseline {base_seconds:.2f} s, {base_mb:.0f} MB (exit {base_status})")
+    print(f"{bomb_args[0]} bomb: {seconds:.2f} CPU-s, {peak_mb:.0f} MB peak; "
+          f"baseline {base_seconds:.2f} CPU-s, {base_mb:.0f} MB (exit {base_status})")
     assert status == 2 and "Traceback" not in err and needle in err, err
     assert len(err.strip().splitlines()) == 1, err
     assert seconds <= max(BOMB_SECONDS, base_seconds + BOMB_SECONDS)
