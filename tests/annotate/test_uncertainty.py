@@ -142,14 +142,15 @@ def test_sensor1_sigma_comes_from_the_rig_then_sensor1_then_the_default():
 
 def test_table_angle_sigma_gives_the_analytic_fixed_pixel_error():
     """The table turns the wall about sensor2's vertical axis: at pixel column x the depth
-    changes by Z u per radian (u = (x - cx) / f), the disparity by f B u / Z."""
+    changes by Z u per radian (u = (x - cx) / f), the disparity by f B u / Z; the turn is off
+    by two stops' errors (the scan at 0, the view at the scene's angle): √2 σ_α."""
     sigma_deg = 0.05
     rig = _wall_rig(RigUncertainty("bootstrap", 0.0, sigma_deg, ()))
     outputs = annotate_scene(_wall_inputs(), rig)
     table = outputs.uncertainty.variances["table_angle"]
     valid = np.isfinite(outputs.disparity0)
     u_columns = (np.arange(80) - 39.5) / F
-    expected = (np.radians(sigma_deg) * F * B * u_columns / Z) ** 2
+    expected = 2 * (np.radians(sigma_deg) * F * B * u_columns / Z) ** 2
     inner = sc.interior(valid, 1)
     # u is interpolated linearly between every 8th column: exact but where u = 0 between
     expected = np.broadcast_to(expected, table.shape)

@@ -61,7 +61,8 @@ variance map (:class:`UncertaintyComponents`); u is the square root of their sum
     The table stops at its angle with a repeatability σ_α (``uncertainty.table_angle_sigma_deg``):
     every pixel's surface point is carried to ``α ± h``; the error at a fixed pixel is
     ``e = Δd - ∇d · Δx`` (the point's disparity change less the image's disparity slope
-    times its image shift), ``u = σ_α |e| / 2h``.
+    times its image shift), ``u = √2 σ_α |e| / 2h``: a scene is two stops, sensor1's scan at 0
+    and sensor2's view at α, and each misses by its own error.
 ``calibration``
     With ``uncertainty.samples`` (candidate true rigs): each pixel's surface point is seen
     through each sample's chain and raw cameras and rectified with the nominal rig (as the
@@ -886,14 +887,15 @@ def _fixed_pixel_errors(seen, reference, slope) -> np.ndarray:
 
 
 def _table_angle_variance(points_gt, slope, rig, table_angle_deg, sigma_deg) -> np.ndarray:
-    """``(σ_α e / 2h)²`` per point (M,): the fixed-pixel error of a table angle change."""
+    """``2 (σ_α e / 2h)²`` per point (M,): the fixed-pixel error of the scene's turn, whose
+    two stops (sensor1's scan at 0, sensor2's view at the scene's angle) each miss by σ_α."""
     seen = []
     for angle in (table_angle_deg + _TABLE_STEP_DEG, table_angle_deg - _TABLE_STEP_DEG):
         projection = project_to_rectified(
             apply_transform(rig.at_table_angle(angle).T_gt_to_s_rect, points_gt), rig.sensor2)
         seen.append((projection.x_left, projection.y, projection.disparity))
     error = _fixed_pixel_errors(seen[0], seen[1], slope) / (2.0 * _TABLE_STEP_DEG)
-    return np.nan_to_num((sigma_deg * error) ** 2, nan=0.0)
+    return np.nan_to_num(2.0 * (sigma_deg * error) ** 2, nan=0.0)
 
 
 def _calibration_chains(rig, table_angle_deg, samples) -> list:
