@@ -82,7 +82,8 @@ def test_extra_values_are_averaged_over_the_same_candidates(tmrp_kernels):
 @pytest.mark.parametrize("raster_filter", ["max", "min", "none"])
 def test_channels_are_projected_as_their_own_values_would_be(tmrp_kernels, raster_filter,
                                                                log_room, monkeypatch):
-    # The values themselves as a channel give the image bit for bit; without a filter,
+    # The values themselves as a channel give the image bit for bit, and the image is the
+    # plain call's (the kernel compiled without the channels' code); without a filter,
     # where the candidates do not depend on the values, every channel is its own
     # projection. Also when the candidate log starts without room (the band is redone).
     positions, values, index, sigmas = _folded_cloud()
@@ -95,6 +96,8 @@ def test_channels_are_projected_as_their_own_values_would_be(tmrp_kernels, raste
                                           point_variances=sigmas**2)
     assert (counts > 2).sum() > 20  # pixels of several cells, off the lazy pairs
     np.testing.assert_array_equal(extra[0], image)
+    np.testing.assert_array_equal(image, tmrp(positions, values, index, (18, 14),
+                                              raster_filter))
     assert np.array_equal(np.isnan(variance), np.isnan(image))
     if raster_filter == "none":
         np.testing.assert_array_equal(

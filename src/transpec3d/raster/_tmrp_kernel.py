@@ -300,12 +300,15 @@ def project_bands(grid, positions, v, cell_row_low, cell_row_high, kept_triangle
         pixels = (band_bottom - band_top) * width
         # acc, span and the log chains need no clearing: a pixel's first candidate
         # initialises them.
-        log_size = _rasterise_band(grid, positions, v, cell_row_low, cell_row_high, height,
-                                   width, band_top, band_bottom, kept_triangles, raster_filter,
-                                   acc, count[:pixels], span_buffer[:pixels],
-                                   log_head_buffer[:pixels], log_tail_buffer[:pixels],
-                                   log_value, log_weight, log_raster, log_next, channels,
-                                   log_channels)
+        band = (grid, positions, v, cell_row_low, cell_row_high, height, width, band_top,
+                band_bottom, kept_triangles, raster_filter, acc, count[:pixels],
+                span_buffer[:pixels], log_head_buffer[:pixels], log_tail_buffer[:pixels],
+                log_value, log_weight, log_raster, log_next)
+        # Without channels, the variant of _rasterise_band compiled without their code.
+        if channels.shape[0]:
+            log_size = _rasterise_band(*band, channels, log_channels)
+        else:
+            log_size = _rasterise_band(*band, None, None)
         if log_size > log_value.shape[0]:
             return band_top, log_size
         if channels.shape[0]:
@@ -367,9 +370,11 @@ def _rasterise_band(
     log_next : ndarray (C,) int32
         With a reference filter or channels, the log: every candidate of a pixel that is
         not kept lazily, in order (value, weight, raster index, the pixel's next entry).
-    channels : ndarray (K, N) float64
-        More values of the points (K may be 0), interpolated with each candidate's weights
-        into `log_channels` (C, K).
+    channels : ndarray (K, N) float64 or None
+        More values of the points (K > 0), interpolated with each candidate's weights
+        into `log_channels` (C, K); None: none. numba compiles this function once for each:
+        a test of ``channels is not None`` is decided at compile time, so that the plain
+        projection runs without the channels' code.
 
     Returns
     -------
@@ -397,14 +402,14 @@ def _rasterise_band(
     pending_weight = np.empty(6)
     pending_rx = np.empty(6, dtype=np.int64)
     pending_ry = np.empty(6, dtype=np.int64)
-    pending_channels = np.empty((6, channels.shape[0]))
+    if channels is not None:
+        pending_channels = np.empty((6, channels.shape[0]))
     triangle_point = np.empty(3, dtype=np.int64)
     corner_point = np.empty(4, dtype=np.int64)
     log_size = 0
     minimum = raster_filter == FILTER_MIN
     filtering = raster_filter != FILTER_NONE
-    with_channels = channels.shape[0] > 0
-    logging = filtering or with_channels
+    logging = filtering or channels is not None
     drop_triangles = kept_triangles.shape[0] > 0
     cells_per_row = grid.shape[1] - 1
     for cy in range(grid.shape[0] - 1):
@@ -578,7 +583,7 @@ def _rasterise_band(
                          slot_b) = _ordinary_pair(
                             lf0, lf1, lf2, lf3, lg0, lg1, lg2, lg3, lazy_orientation,
                             v[lazy_tl], v[lazy_tr], v[lazy_bl], v[lazy_br])
-                        if with_channels:
+                        if channels is not None:
                             corner_point[0], corner_point[1] = lazy_tl, lazy_tr
                             corner_point[2], corner_point[3] = lazy_bl, lazy_br
                             _pair_channels(channels, pending_channels, 0, corner_point, lf0,
@@ -606,7 +611,7 @@ def _rasterise_band(
                             pending_weight[pending + 1] = weight_b
                             pending_rx[pending + 1] = cx + (slot_b & 1)
                             pending_ry[pending + 1] = cy + (slot_b >> 1)
-                            if with_channels:
+                            if channels is not None:
                                 corner_point[0], corner_point[1] = index_tl, index_tr
                                 corner_point[2], corner_point[3] = index_bl, index_br
                                 _pair_channels(channels, pending_channels, pending,
@@ -640,7 +645,7 @@ def _rasterise_band(
                                 continue
                             k = (triangle + vertex) & 3
                             pending_value[pending], pending_weight[pending] = value, weight
-                            if with_channels:
+                            if channels is not None:
                                 # The triangle's points: slots triangle, triangle + 1, + 2.
                                 for vertex_slot in range(3):
                                     slot = (triangle + vertex_slot) & 3
@@ -699,9 +704,10 @@ def _rasterise_band(
                                 log_weight[log_size] = weight
                                 log_raster[log_size, 0] = rx
                                 log_raster[log_size, 1] = ry
-                                for channel in range(channels.shape[0]):
-                                    log_channels[log_size, channel] = pending_channels[
-                                        candidate, channel]
+                                if channels is not None:
+                                    for channel in range(channels.shape[0]):
+                                        log_channels[log_size, channel] = pending_channels[
+                                            candidate, channel]
                                 if n == 0:
                                     log_head[pixel] = log_size
                                 else:
