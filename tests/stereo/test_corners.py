@@ -10,37 +10,26 @@ SQUARE_PX = 24.0
 INNER = (5, 4)
 
 
-def _board_image(origin, axes, size=(220, 220), samples=8, noise=0.0, seed=0, bend=0.0):
+def _board_image(origin, axes, size=(220, 220), samples=8, noise=0.0, seed=0):
     """Grey image (H, W) of a checkerboard whose inner corner (i, j) is at ``origin + i *
     axes[0] + j * axes[1]`` (px), each pixel the mean of samples × samples points (a box
     filter, exact for edges along the pixel grid at multiples of 1 / samples px), and the
-    exact corners (cols·rows, 2) row by row.
-
-    A `bend` (px⁻²) seen through a barrel distortion (positive) or a pincushion: the board
-    point at image point ``c + p`` (``c`` the image centre) is the flat one at ``c + p (1 +
-    bend |p|²)``; at ``bend = 3e-6`` the edges sag some five times as much as on the virtual
-    rig's half-size boards."""
+    exact corners (cols·rows, 2) row by row."""
     width, height = size
-    centre = np.array([width - 1, height - 1]) / 2.0
     ys, xs = np.mgrid[0:height, 0:width].astype(float)
     to_board = np.linalg.inv(np.column_stack(axes))
     offsets = (np.arange(samples) + 0.5) / samples - 0.5
     image = np.zeros((height, width))
     for dx in offsets:
         for dy in offsets:
-            bent = np.stack([(xs + dx).ravel(), (ys + dy).ravel()]) - centre[:, None]
-            flat = bent * (1.0 + bend * (bent**2).sum(axis=0)) + (centre - origin)[:, None]
-            u, v = to_board @ flat
+            u, v = to_board @ np.stack([(xs + dx - origin[0]).ravel(), (ys + dy - origin[1]).ravel()])
             dark = (np.floor(u) + np.floor(v)) % 2 == 1
             image += np.where(dark, 30.0, 220.0).reshape(height, width)
     image /= samples**2
     image += np.random.default_rng(seed).normal(0.0, noise, image.shape)
     j, i = np.mgrid[0:INNER[1], 0:INNER[0]]
-    flat = origin + np.outer(i.ravel(), axes[0]) + np.outer(j.ravel(), axes[1]) - centre
-    corners = flat.copy()
-    for _ in range(50):  # a contraction for bend |p|² << 1
-        corners = flat / (1.0 + bend * (corners**2).sum(axis=1))[:, None]
-    return image, corners + centre
+    corners = origin + np.outer(i.ravel(), axes[0]) + np.outer(j.ravel(), axes[1])
+    return image, corners
 
 
 def _turned(angle_deg, shear=0.0):
@@ -59,16 +48,6 @@ def test_refined_corners_come_to_the_exact_ones_from_a_pixel_away(angle_deg, she
     refined = refine_corners(image, start, INNER)
     assert np.abs(refined - exact).max() < 0.01
     assert np.abs(start - exact).max() > 0.3  # the start was really off
-
-
-@pytest.mark.parametrize("bend", [3e-6, -3e-6])
-@pytest.mark.parametrize("angle_deg, shear", [(12.0, 0.0), (-20.0, 0.15), (47.0, -0.2)])
-def test_corners_of_edges_bent_by_a_distortion_come_to_the_exact_ones(angle_deg, shear, bend):
-    # straight lines fitted to the bent edges miss the corners by up to 0.013 px here
-    image, exact = _board_image(np.array([70.25, 48.75]), _turned(angle_deg, shear), bend=bend)
-    start = exact + np.random.default_rng(1).uniform(-0.5, 0.5, exact.shape)
-    refined = refine_corners(image, start, INNER)
-    assert np.abs(refined - exact).max() < 0.007
 
 
 def test_with_noise_the_refined_corners_are_better_than_a_pixel_grid_start():

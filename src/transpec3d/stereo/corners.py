@@ -7,9 +7,7 @@ light side of an edge. So along one pixel row (or column) that crosses an edge, 
 of the normalised grey levels ``(I - dark) / (light - dark)`` is the length of the light
 part, which places the edge's mean position in that row exactly, whatever the edge's
 slope. The positions of many rows on either side of the corner are fitted with a line per
-edge; the corner is where the two lines cross. The lens distortion bends the edges a little:
-the curvature of the grid lines through the corners so found gives each edge's sag, and the
-edges' tangents at the corner cross where it is. On the virtual rig's boards this brings the
+edge; the corner is where the two lines cross. On the virtual rig's boards this brings the
 corners to about 0.012 px (against sensor2's true cameras), the principal points to about
 a third of their error, and with them the ground truth's sideways shift.
 """
@@ -84,21 +82,9 @@ def refine_corners(image: np.ndarray, corners: np.ndarray, inner_corners, *,
                                 np.linalg.norm(along_cols, axis=1))
     image = np.asarray(image)
     levels, contrast = _grey_levels(image, points, np.ceil(reach).astype(int))
-    first, found_first, first_sag = _edge_lines(image, points, along_rows, along_cols, reach,
-                                                levels)
-    second, found_second, second_sag = _edge_lines(image, points, along_cols, along_rows,
-                                                   reach, levels)
+    first, found_first = _edge_lines(image, points, along_rows, along_cols, reach, levels)
+    second, found_second = _edge_lines(image, points, along_cols, along_rows, reach, levels)
     crossing, crossed = _intersections(first, second)
-    # The lens distortion bends the edges, and a line fitted to a bent edge misses the corner
-    # by its sag (inward for a barrel distortion: 0.002 px at 300 px from the centre on the
-    # virtual rig's half-size boards, 1e-5 of the calibrated focal lengths): the straight
-    # lines' corners, better than the detector's, give the grid lines' curvatures, and the
-    # edges' tangents cross at the corners.
-    straight = np.where((crossed & (np.linalg.norm(crossing - points, axis=1) < 1.0))[:, None],
-                        crossing, points).reshape(grid.shape)
-    crossing, crossed = _intersections(
-        _tangents(first, first_sag, along_rows, _edge_bends(straight, axis=1)),
-        _tangents(second, second_sag, along_cols, _edge_bends(straight, axis=0)))
     done = (usable & contrast & found_first & found_second & crossed
             & (np.linalg.norm(crossing - points, axis=1) < 1.0))
     refined = np.where(done[:, None], crossing, points)
@@ -110,39 +96,6 @@ def _grid_steps(grid: np.ndarray, axis: int) -> np.ndarray:
     if grid.shape[axis] < 2:
         return np.zeros_like(grid)
     return np.gradient(grid, axis=axis)
-
-
-def _edge_bends(grid: np.ndarray, axis: int) -> np.ndarray:
-    """Curvature vectors (cols·rows, 2) (px⁻¹, toward the concave side) of the edges through
-    the corners `grid` (rows, cols, 2) along `axis`: those of the grid lines of corners.
-
-    A homography keeps lines straight, so the corners' second differences across a line
-    come from the lens distortion, which bends a line evenly along it (to first order): one
-    mean per line over its inner corners. Lines of fewer than three corners stay straight.
-    """
-    lines = np.moveaxis(grid, axis, 1)  # (lines, corners along a line, 2)
-    if lines.shape[1] < 3:
-        return np.zeros((grid.size // 2, 2))
-    steps = np.gradient(lines, axis=1)
-    normals = np.stack([-steps[..., 1], steps[..., 0]], axis=-1)
-    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
-    second = lines[:, 2:] - 2.0 * lines[:, 1:-1] + lines[:, :-2]
-    curvatures = (np.sum(second * normals[:, 1:-1], axis=-1)
-                  / np.sum(steps[:, 1:-1] ** 2, axis=-1)).mean(axis=1)
-    return np.moveaxis(curvatures[:, None, None] * normals, 1, axis).reshape(-1, 2)
-
-
-def _tangents(line, sag, steps: np.ndarray, bends: np.ndarray):
-    """The tangents at the corners of edges `line` bent by curvature vectors `bends` (N, 2),
-    given the lines `sag` that :func:`_edge_lines` fitted to its rows' sag for a unit
-    curvature (the fit is linear in the rows' positions)."""
-    a, alpha, beta = line
-    normals = np.column_stack([steps[:, 1], -steps[:, 0]])
-    normals /= np.linalg.norm(steps, axis=1)[:, None]
-    # the sag was taken toward larger `a`
-    normals *= np.sign(normals[np.arange(len(a)), a])[:, None]
-    curvature = np.sum(bends * normals, axis=1)
-    return a, alpha - curvature * sag[0], beta - curvature * sag[1]
 
 
 def _grey_levels(image: np.ndarray, points: np.ndarray, halves: np.ndarray):
@@ -194,9 +147,7 @@ def _edge_lines(image: np.ndarray, points: np.ndarray, steps: np.ndarray, others
                 reach: np.ndarray, levels: np.ndarray):
     """The edge through each corner along its step (the other edge along `others`) as
     ``(a, alpha, beta)`` arrays (N,): coordinate ``a`` (0 for x, 1 for y) is ``alpha +
-    beta`` times the other one; whether the edge had enough rows (N,); and the line
-    ``(alpha, beta)`` fitted to the same rows' sag from the edge's tangent at the corner
-    were the edge bent toward larger ``a`` with a unit curvature (px⁻¹).
+    beta`` times the other one; and whether the edge had enough rows (N,).
 
     Each row (or column) ``scan`` across the edge sums the normalised grey levels of a
     segment of ``2 * _HALF_SEGMENT`` pixels; rows near the corner, where the segment would
@@ -239,12 +190,8 @@ def _edge_lines(image: np.ndarray, points: np.ndarray, steps: np.ndarray, others
     high = np.where(starts_light, dark, light)[:, :, None]
     with np.errstate(invalid="ignore", divide="ignore"):
         positions = across[:, :, -1] + 0.5 - ((values - low) / (high - low)).sum(axis=2)
-    used = rows & found[:, None]
-    # a unit curvature puts a row ``t`` px along the edge ``t² / 2`` px off its tangent at
-    # the corner, ``t² / 2 / |direction_b|`` along `a`
-    along_edge = (scans - corner_b[:, None]) / direction[index, b][:, None]
-    sag = along_edge ** 2 / (2.0 * np.abs(direction[index, b]))[:, None]
-    return (a, *_line_fits(scans, positions, used)), found, _line_fits(scans, sag, used)
+    alpha, beta = _line_fits(scans, positions, rows & found[:, None])
+    return (a, alpha, beta), found
 
 
 def _line_fits(x: np.ndarray, y: np.ndarray, used: np.ndarray):
