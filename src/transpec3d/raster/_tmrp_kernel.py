@@ -1029,30 +1029,40 @@ def _finish_band(raster_filter, acc, count, span, log_head, log_value, log_weigh
             ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
             if _is_conflict(ref_rx, ref_ry, span[pixel, LOW_RX], span[pixel, HIGH_RX],
                             span[pixel, LOW_RY], span[pixel, HIGH_RY]):
-                kept = 0
-                first_value = sum_weight = sum_weighted_value = 0.0
-                entry = log_head[pixel]
-                for _ in range(n):
-                    if (abs(log_raster[entry, 0] - ref_rx) <= 1
-                            and abs(log_raster[entry, 1] - ref_ry) <= 1):
-                        value, weight = log_value[entry], log_weight[entry]
-                        if kept == 0:
-                            first_value, sum_weight = value, weight
-                            sum_weighted_value = weight * value
-                        else:
-                            sum_weight += weight
-                            sum_weighted_value += weight * value
-                        kept += 1
-                    entry = log_next[entry]
+                value, kept = _chain_average(n, log_head[pixel], log_value, log_weight,
+                                             log_raster, log_next, True, ref_rx, ref_ry)
                 if wants_counts:
                     counts[pixel] = kept
-                image[pixel] = pixel_average(kept, first_value, sum_weight,
-                                             sum_weighted_value)
+                image[pixel] = value
                 continue
         if wants_counts:
             counts[pixel] = n
         image[pixel] = pixel_average(n, acc[FIRST_VALUE, pixel], acc[SUM_WEIGHT, pixel],
                                      acc[SUM_WEIGHTED_VALUE, pixel])
+
+
+@njit(cache=True, inline="always")
+def _chain_average(n, entry, values, log_weight, log_raster, log_next, selective, ref_rx,
+                   ref_ry):
+    """The average of a pixel's `n` logged candidates, its chain starting at `entry`, each
+    candidate's value from `values` (indexed by log entry), and how many it kept: all, or
+    with `selective` only those within ±1 raster step of the reference ``(ref_rx, ref_ry)``,
+    in their order (:func:`_finish_band`)."""
+    kept = 0
+    first_value = sum_weight = sum_weighted_value = 0.0
+    for _ in range(n):
+        if not selective or (abs(log_raster[entry, 0] - ref_rx) <= 1
+                             and abs(log_raster[entry, 1] - ref_ry) <= 1):
+            value, weight = values[entry], log_weight[entry]
+            if kept == 0:
+                first_value, sum_weight = value, weight
+                sum_weighted_value = weight * value
+            else:
+                sum_weight += weight
+                sum_weighted_value += weight * value
+            kept += 1
+        entry = log_next[entry]
+    return pixel_average(kept, first_value, sum_weight, sum_weighted_value), kept
 
 
 @njit(cache=True, inline="always")
@@ -1122,23 +1132,9 @@ def _finish_channels(grid, positions, channels, squared_from, raster_filter, ban
                                          span[pixel, HIGH_RX], span[pixel, LOW_RY],
                                          span[pixel, HIGH_RY])
             for channel in range(channels.shape[0]):
-                kept = 0
-                first_value = sum_weight = sum_weighted_value = 0.0
-                entry = log_head[pixel]
-                for _ in range(n):
-                    if not selective or (abs(log_raster[entry, 0] - ref_rx) <= 1
-                                         and abs(log_raster[entry, 1] - ref_ry) <= 1):
-                        value, weight = log_channels[entry, channel], log_weight[entry]
-                        if kept == 0:
-                            first_value, sum_weight = value, weight
-                            sum_weighted_value = weight * value
-                        else:
-                            sum_weight += weight
-                            sum_weighted_value += weight * value
-                        kept += 1
-                    entry = log_next[entry]
-                pixel_values[channel] = pixel_average(kept, first_value, sum_weight,
-                                                      sum_weighted_value)
+                pixel_values[channel] = _chain_average(
+                    n, log_head[pixel], log_channels[:, channel], log_weight, log_raster,
+                    log_next, selective, ref_rx, ref_ry)[0]
         for channel in range(squared_from):
             channel_images[channel, out] = pixel_values[channel]
         if squared_from < channels.shape[0]:
