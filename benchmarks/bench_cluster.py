@@ -63,6 +63,8 @@ from pathlib import Path
 
 import psutil  # a dependency of Dask's distributed
 
+# Before NumPy loads, as the annotate command does: the one-worker ways run in this process
+import transpec3d.pipeline._one_blas_thread  # noqa: F401, I001
 from transpec3d.dataset.layout import sha256_file
 from transpec3d.pipeline import _dask
 from transpec3d.pipeline.annotate import annotate_capture

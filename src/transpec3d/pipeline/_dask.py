@@ -171,7 +171,10 @@ def _preload_fork_server(module: str | None) -> None:
     from distributed.utils import get_mp_context
 
     get_mp_context()  # Dask sets its own list on its first call: now, not over ours later
-    modules = ["distributed"] + ([module] if module else [])
+    # One BLAS thread per worker, as the pool's fork server has it (named, not imported:
+    # _pool imports this module) and as a Dask nanny's OMP_NUM_THREADS=1 is meant to.
+    modules = ["transpec3d.pipeline._one_blas_thread", "distributed"] + ([module] if module
+                                                                          else [])
     multiprocessing.get_context("forkserver").set_forkserver_preload(modules)
 
 

@@ -1,4 +1,5 @@
-"""One OpenBLAS thread in each worker of the local pool (:mod:`transpec3d.pipeline._pool`).
+"""One OpenBLAS thread in each worker of the local pool (:mod:`transpec3d.pipeline._pool`)
+and of a ``dask-local`` cluster, and in the annotate and calibrate commands' own process.
 
 The pool's fork server imports this module first, before NumPy loads OpenBLAS (which reads
 ``OPENBLAS_NUM_THREADS`` once, when it loads), so every worker forked from it multiplies its
