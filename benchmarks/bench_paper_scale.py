@@ -47,6 +47,9 @@ import threading
 import time
 from pathlib import Path
 
+# Before NumPy loads, as the annotate command does: this process checks the capture and
+# drives the pool beside the workers, where a second BLAS thread only spins
+import transpec3d.pipeline._one_blas_thread  # noqa: F401, I001
 from transpec3d.io.yamlio import load_yaml, save_yaml
 from transpec3d.pipeline.annotate import annotate_capture
 
