@@ -12,8 +12,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / "_support"))
 #: The modules that take longest, about slowest first (``--durations`` of the suite). `make
 #: test` gives each xdist worker whole modules in collection order (``--dist loadscope
 #: --no-loadscope-reorder``): started first, none of them is still running on one worker
-#: when the others have finished. test_hardening, whose bombs must fail within seconds of a
-#: valid run, comes after those that run beside test_cluster's Dask worker processes.
+#: when the others have finished. test_hardening (its bombs are held to a valid run's CPU
+#: seconds, which the Dask workers beside it do not add to) comes after the longest ones.
 SLOWEST_MODULES = (
     "tests/pipeline/test_cluster.py",
     "tests/stereo/test_calibrate.py",
