@@ -14,7 +14,7 @@ With ``--accuracy`` it also calibrates the rig from the capture's calibration sc
 (``transpec3d.pipeline.calibrate``), annotates with the calibrated rig and with the true
 rig, and prints the ground truth against the simulator's analytic truth (object pixels
 sensor1 saw, 2 px from silhouettes): median and 95th percentile |error| (targets 0.05 and
-0.25 px), density (target >= 99 %), and ground-truth pixels on metal/thin film and on the
+0.25 px), density (target >= 98 %), and ground-truth pixels on metal/thin film and on the
 background (target 0); and what the occluder mask withheld (``withheld0.png``): pixels
 truly on metal/thin film (wrong values it kept out) against object pixels sensor1 saw
 (valid values it gave up). Then the calibrated-minus-true parameter errors and the error
@@ -59,9 +59,12 @@ from _error_budget import print_error_budget
 TARGETS_S = {"annotate": 120.0, "resume": 5.0}
 #: Largest ratio of the annotation time with --images to the rectified-only time.
 IMAGES_RATIO_TARGET = 1.6
-#: Bounds on median |error| (px), p95 |error| (px) and density of the ground truth.
-IDEAL_BOUNDS = (0.05, 0.25, 0.99)
-IMPERFECT_BOUNDS = (0.08, 0.40, 0.98)
+#: Bounds on median |error| (px), p95 |error| (px) and density of the ground truth. The
+#: densities sit half a point below those the occluder mask (``--mask-occluders auto``) was
+#: accepted at on these captures (98.50 % ideal, 97.21 % imperfect): it withholds object pixels
+#: that metal or thin film may hide (printed below as "withheld"); 99 % / 98 % predate it.
+IDEAL_BOUNDS = (0.05, 0.25, 0.98)
+IMPERFECT_BOUNDS = (0.08, 0.40, 0.965)
 #: Scenes of the error budget by component (``_error_budget.py``) after the accuracy.
 BUDGET_SCENES = 3
 
