@@ -11,8 +11,9 @@ annotated in this process with every calibrated rig and compared with the analyt
 on the pixels ``bench_annotate.py --accuracy`` scores (object pixels sensor1 saw, 2 px from
 silhouettes; :func:`transpec3d.sim.truth_compare.scored_pixels`). Everything is cached
 under ``bench_out/uncertainty`` (captures, rig files, per scene and rig the scored pixels'
-errors and variances, under the rig file's digest, so that a rig calibrated again is
-annotated again); delete a rig file to calibrate it again, or the folder to start again.
+errors and variances, under the digests of the rig file and of the uncertainty model's
+source, so that a rig calibrated again, or a changed model, is annotated again); delete a
+rig file to calibrate it again, or the folder to start again.
 
 Prints, over all scored pixels (seeds and scenes pooled):
 
@@ -82,12 +83,13 @@ def main(argv=None) -> int:
                                                             ROOT / "rig_seed0.yaml")) else 1
     truth = load_rig(scenes_capture / "truth" / "rig.yaml")
     rigs, tags = {}, {}
+    model = _model_digest()
     for seed in range(args.seeds):
         capture = scenes_capture if seed == 0 else simulated(ROOT / f"calibration_seed{seed}",
                                                              0, seed)
         rig_path = ROOT / f"rig_seed{seed}.yaml"
         rigs[seed] = calibrated(capture, rig_path)
-        tags[seed] = f"seed{seed}-{hashlib.sha256(rig_path.read_bytes()).hexdigest()[:12]}"
+        tags[seed] = f"seed{seed}-{_digest(rig_path.read_bytes())}-{model}"
     print(f"{args.scenes} scenes x {args.seeds} calibration seeds, scale {SCALE:g}, "
           f"{LIGHTINGS} lighting, imperfect rig")
     records = {seed: scene_records(scenes_capture, rig, truth, tags[seed])
@@ -97,11 +99,23 @@ def main(argv=None) -> int:
     reliability_diagram(pooled, ROOT / "reliability.png")
     true_rig = replace(truth, uncertainty=_true_rig_uncertainty(scenes_capture))
     print("with the true rig (no calibration error):")
-    print_z(pool([scene_records(scenes_capture, true_rig, truth, "true")]), "  ")
+    print_z(pool([scene_records(scenes_capture, true_rig, truth, f"true-{model}")]), "  ")
     print_bootstrap_check(rigs, truth)
     ok &= print_timing(scenes_capture, rigs[0])
     print_error_budget(scenes_capture, rigs[0], truth, BUDGET_SCENES)
     return 0 if ok else 1
+
+
+def _digest(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()[:12]
+
+
+def _model_digest() -> str:
+    """The digest of ``annotate/uncertainty.py``'s source: records cached under an older
+    model's would show its figures, not this one's."""
+    from transpec3d.annotate import uncertainty
+
+    return _digest(Path(uncertainty.__file__).read_bytes())
 
 
 def simulated(folder: Path, scenes: int, seed: int) -> Path:
