@@ -80,6 +80,7 @@ Pixels from the background fill (sensor2's own cloud, no error model) get
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -235,37 +236,58 @@ class UncertaintyModel:
 class UncertaintyComponents:
     """The variance of each source (px², (H, W) each) of one scene's left ground truth.
 
+    Held over the box of the valid pixels only (every variance is 0 outside it): the full
+    maps of :attr:`variances` are made when first asked for; :meth:`total` and
+    :meth:`shares` read the box.
+
     Attributes
     ----------
-    variances : dict
-        Source name (of :data:`SOURCES`, those included) -> variance map, finite where
-        `valid`.
+    box_variances : dict
+        Source name (of :data:`SOURCES`, those included) -> variance map over `box`, finite
+        where `valid`.
     valid : ndarray (H, W) bool
         Pixels with ground truth.
-    fill_variance : ndarray (H, W) or None
-        The background fill pixels' variance (:data:`FILL_UNCERTAINTY_PX`), if any.
+    box : tuple of slice
+        The rows and columns that hold every `valid` pixel (:func:`_valid_box`).
+    box_fill_variance : ndarray or None
+        The background fill pixels' variance (:data:`FILL_UNCERTAINTY_PX`) over `box`, if
+        any.
     """
 
-    variances: dict
+    box_variances: dict
     valid: np.ndarray
-    fill_variance: np.ndarray | None = None
+    box: tuple
+    box_fill_variance: np.ndarray | None = None
     _total: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def sources(self) -> tuple[str, ...]:
         """The sources included, in :data:`SOURCES` order."""
-        return tuple(source for source in SOURCES if source in self.variances)
+        return tuple(source for source in SOURCES if source in self.box_variances)
+
+    @cached_property
+    def variances(self) -> dict:
+        """Source name -> variance map (H, W), px², finite where `valid`, 0 elsewhere."""
+        return {source: self._full(variance) for source, variance in self.box_variances.items()}
+
+    @cached_property
+    def fill_variance(self) -> np.ndarray | None:
+        """The background fill's variance map (H, W), or None without a fill."""
+        return None if self.box_fill_variance is None else self._full(self.box_fill_variance)
 
     def total(self) -> np.ndarray:
         """u (H, W) float32, px: the root of the summed variances, +inf where not `valid`
         (computed once; read-only)."""
         if self._total is None:
-            summed = np.zeros(self.valid.shape)
-            for variance in (*self.variances.values(), self.fill_variance):
+            valid = self.valid[self.box]
+            summed = np.zeros(valid.shape)
+            for variance in (*self.box_variances.values(), self.box_fill_variance):
                 if variance is not None:
                     summed += variance
-            total = np.sqrt(summed, dtype=np.float32)
-            total[~self.valid] = np.inf
+            inner = np.sqrt(summed, dtype=np.float32)
+            inner[~valid] = np.inf
+            total = np.full(self.valid.shape, np.inf, dtype=np.float32)
+            total[self.box] = inner
             total.flags.writeable = False
             self._total = total
         return self._total
@@ -273,12 +295,33 @@ class UncertaintyComponents:
     def shares(self) -> dict:
         """Each source's share of the variance summed over the valid pixels (the fill's
         under ``"background_fill"``); empty without valid pixels."""
-        totals = {source: float(variance[self.valid].sum())
-                  for source, variance in self.variances.items()}
-        if self.fill_variance is not None:
-            totals["background_fill"] = float(self.fill_variance[self.valid].sum())
+        valid = self.valid[self.box]
+        totals = {source: float(variance[valid].sum())
+                  for source, variance in self.box_variances.items()}
+        if self.box_fill_variance is not None:
+            totals["background_fill"] = float(self.box_fill_variance[valid].sum())
         grand = sum(totals.values())
         return {source: value / grand for source, value in totals.items()} if grand else {}
+
+    def _full(self, in_box) -> np.ndarray:
+        full = np.zeros(self.valid.shape)
+        full[self.box] = in_box
+        return full
+
+
+def _valid_box(valid) -> tuple:
+    """``(rows, columns)`` slices of the smallest box holding every True pixel of `valid`
+    (H, W); empty slices when it has none.
+
+    Examples
+    --------
+    >>> _valid_box(np.array([[False, False, False], [False, True, True]]))
+    (slice(1, 2, None), slice(1, 3, None))
+    """
+    if not valid.any():
+        return slice(0, 0), slice(0, 0)
+    (first_row, end_row), (first_column, end_column) = _extent(valid)
+    return slice(first_row, end_row), slice(first_column, end_column)
 
 
 def uncertainty_summary(u: np.ndarray, sources) -> dict:
@@ -666,34 +709,39 @@ def scene_uncertainty(disparity0, terms: PointTerms, fill0, rig: Rig, table_angl
     UncertaintyComponents
     """
     valid = np.isfinite(disparity0)
-    filled = np.zeros(valid.shape, bool) if fill0 is None else fill0 & valid
-    sensor1 = valid & ~filled
+    # every map is 0 off the valid pixels: only their box is computed
+    box = _valid_box(valid)
+    valid_in_box = valid[box]
+    filled = (np.zeros(valid_in_box.shape, bool) if fill0 is None
+              else fill0[box] & valid_in_box)
+    sensor1 = valid_in_box & ~filled
 
-    off_sensor1 = ~sensor1
-    # In place (fresh pages of a full-size array cost more than the arithmetic); the terms
-    # are finite wherever TMRP gave the ground truth.
-    noise, interpolation = terms.sensor1_variance, terms.interpolation_bound
-    outliers = terms.outlier_deviation
-    for term in (noise, interpolation, outliers):
-        np.copyto(term, 0.0, where=off_sensor1)
+    def on_sensor1(term):
+        """`term` (H, W) over the box where sensor1 gave the ground truth, 0 elsewhere."""
+        return np.where(sensor1, term[box], 0.0)  # the terms are finite there
+
+    noise = on_sensor1(terms.sensor1_variance)
     variances = {"sensor1_noise": noise}
     if model.materials:
-        factor, bias = model.material_maps(materials0, valid.shape)
+        factor, bias = model.material_maps(None if materials0 is None else materials0[box],
+                                           sensor1.shape)
         noise *= np.square(factor, out=factor)
         if terms.sensor1_sensitivity is not None:
-            sensitivity = terms.sensor1_sensitivity
-            np.copyto(sensitivity, 0.0, where=off_sensor1)
+            sensitivity = on_sensor1(terms.sensor1_sensitivity)
             sensitivity *= bias
             variances["sensor1_bias"] = np.square(sensitivity, out=sensitivity)
+    outliers = on_sensor1(terms.outlier_deviation)
     variances["sensor1_outliers"] = np.square(outliers, out=outliers)
+    interpolation = on_sensor1(terms.interpolation_bound)
     variances["interpolation"] = np.square(interpolation, out=interpolation)
-    edge = occlusion_edge_bounds(disparity0, EDGE_RADIUS_STEPS * terms.raster_step_px)
-    np.copyto(edge, 0.0, where=off_sensor1)
+    edge = _occlusion_edge_bounds_in(disparity0, EDGE_RADIUS_STEPS * terms.raster_step_px,
+                                     box)
+    np.copyto(edge, 0.0, where=~sensor1)
     variances["occlusion_edge"] = np.square(edge, out=edge)
-    fields = _field_variances(disparity0, valid, rig, table_angle_deg, model, stride)
-    variances.update(fields)
-    fill_variance = (np.where(filled, FILL_UNCERTAINTY_PX**2, 0.0) if filled.any() else None)
-    return UncertaintyComponents(variances, valid, fill_variance)
+    variances.update(_field_variances(disparity0, valid, box, rig, table_angle_deg, model,
+                                      stride))
+    fill_variance = np.where(filled, FILL_UNCERTAINTY_PX**2, 0.0) if filled.any() else None
+    return UncertaintyComponents(variances, valid, box, fill_variance)
 
 
 def occlusion_edge_bounds(disparity0, radius_px: float) -> np.ndarray:
@@ -714,27 +762,35 @@ def occlusion_edge_bounds(disparity0, radius_px: float) -> np.ndarray:
     >>> occlusion_edge_bounds(d, 2.0)[0].tolist()
     [0.0, 0.0, 0.0, 0.0, 9.0, 8.5, 0.0, 0.0]
     """
-    height, width = disparity0.shape
-    bound = np.zeros((height, width))
+    box = _valid_box(np.isfinite(disparity0))
+    bound = np.zeros(disparity0.shape)
+    bound[box] = _occlusion_edge_bounds_in(disparity0, radius_px, box)
+    return bound
+
+
+def _occlusion_edge_bounds_in(disparity0, radius_px: float, box) -> np.ndarray:
+    """:func:`occlusion_edge_bounds` over `box` (the finite pixels' :func:`_valid_box`;
+    outside it there is no surface to bound)."""
+    rows, columns = box
+    found = np.zeros((rows.stop - rows.start, columns.stop - columns.start))
     steps = int(np.ceil(radius_px))
-    finite = np.isfinite(disparity0)
-    if steps < 1 or not finite.any():
-        return bound
-    (first_row, end_row), (first_column, end_column) = _extent(finite)
-    # only the box of the pixels with ground truth (and the steps around it) is searched
-    top, left = max(first_row - steps - 1, 0), max(first_column - steps - 1, 0)
-    bottom = min(end_row + steps + 1, height)
-    right = min(end_column + steps + 1, width)
+    if steps < 1 or found.size == 0:
+        return found
+    height, width = disparity0.shape
     pad = steps + 1
-    box = np.pad(np.asarray(disparity0[top:bottom, left:right], dtype=float), pad,
-                 constant_values=np.nan)
-    box_height, box_width = bottom - top, right - left
-    here = box[pad:pad + box_height, pad:pad + box_width]
+    # the box and the steps around it, NaN beyond the image
+    top, left = max(rows.start - pad, 0), max(columns.start - pad, 0)
+    bottom, right = min(rows.stop + pad, height), min(columns.stop + pad, width)
+    around = np.pad(np.asarray(disparity0[top:bottom, left:right], dtype=float),
+                    ((pad - (rows.start - top), pad - (bottom - rows.stop)),
+                     (pad - (columns.start - left), pad - (right - columns.stop))),
+                    constant_values=np.nan)
+    box_height, box_width = found.shape
+    here = around[pad:pad + box_height, pad:pad + box_width]
 
     def shifted(dy, dx):
-        return box[pad + dy:pad + dy + box_height, pad + dx:pad + dx + box_width]
+        return around[pad + dy:pad + dy + box_height, pad + dx:pad + dx + box_width]
 
-    found = np.zeros((box_height, box_width))
     excess = np.empty_like(found)
     with np.errstate(invalid="ignore"):
         for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1), (0, -1), (-1, 0), (-1, -1), (-1, 1)):
@@ -746,15 +802,15 @@ def occlusion_edge_bounds(disparity0, radius_px: float) -> np.ndarray:
                 excess -= k * slope
                 # found >= 0: only excesses above the jump can raise it
                 np.fmax(found, excess, out=found, where=excess > EDGE_JUMP_PX)
-    bound[top:bottom, left:right] = found
-    return bound
+    return found
 
 
-def _field_variances(disparity0, valid, rig, table_angle_deg, model, stride) -> dict:
-    """The table-angle and calibration variance maps (those the model includes)."""
+def _field_variances(disparity0, valid, box, rig, table_angle_deg, model, stride) -> dict:
+    """The table-angle and calibration variance maps (those the model includes) over `box`
+    (:func:`_valid_box`)."""
     wanted = [source for source in ("table_angle", "calibration") if source in model.sources]
-    if not wanted or not valid.any():
-        return {source: np.zeros(valid.shape) for source in wanted}
+    if not wanted or not valid[box].any():
+        return {source: np.zeros(valid[box].shape) for source in wanted}
     # the same for the nodes and for the pixels without a node around them
     chains = (_calibration_chains(rig, table_angle_deg, model.samples)
               if "calibration" in wanted else None)
@@ -775,28 +831,29 @@ def _field_variances(disparity0, valid, rig, table_angle_deg, model, stride) -> 
 
     # The standard deviations are interpolated: smooth fields of errors nearly linear
     # over a stride, which their squares are not.
-    deviations = _sampled_fields(valid, lambda rows, columns: np.sqrt(
+    deviations = _sampled_fields(valid, box, lambda rows, columns: np.sqrt(
         variances_at(rows, columns)), stride)
     return dict(zip(wanted, np.square(deviations, out=deviations), strict=True))
 
 
-def _sampled_fields(valid, evaluate, stride):
+def _sampled_fields(valid, box, evaluate, stride):
     """Fields evaluated by ``evaluate(rows, columns) -> (K, M)`` on every `stride`-th valid
     pixel and interpolated bilinearly (over the valid nodes) to all valid pixels; a pixel
-    without a valid node around it is evaluated itself. Returns (K, H, W), 0 off `valid`."""
+    without a valid node around it is evaluated itself. Returns (K, ...) over `box` (the
+    valid pixels' box, which has some), 0 off `valid`."""
     height, width = valid.shape
     if min(height, width) < 2:  # no cells to interpolate in
         rows, columns = np.nonzero(valid)
         values = evaluate(rows, columns)
         fields = np.zeros((len(values), height, width))
         fields[:, rows, columns] = values
-        return fields
+        return fields[(slice(None), *box)]
     node_rows, node_columns = _nodes(height, stride), _nodes(width, stride)
     grid_rows, grid_columns = np.meshgrid(node_rows, node_columns, indexing="ij")
     node_valid = valid[grid_rows, grid_columns]
     # The weights are separable: computed per row and per column of the valid pixels' box.
-    (first_row, end_row), (first_column, end_column) = _extent(valid)
-    rows, columns = np.arange(first_row, end_row), np.arange(first_column, end_column)
+    rows, columns = np.arange(height)[box[0]], np.arange(width)[box[1]]
+    first_row, first_column = int(rows[0]), int(columns[0])
     top = np.minimum(np.searchsorted(node_rows, rows, side="right") - 1, len(node_rows) - 2)
     left = np.minimum(np.searchsorted(node_columns, columns, side="right") - 1,
                       len(node_columns) - 2)
@@ -808,7 +865,7 @@ def _sampled_fields(valid, evaluate, stride):
             weight = wy * wx * node_valid[top + dy][:, left + dx]
             corners.append((top + dy, left + dx, weight))
             weights += weight
-    box_valid = valid[first_row:end_row, first_column:end_column]
+    box_valid = valid[box]
     lonely_rows, lonely_columns = np.nonzero(box_valid & (weights <= 1e-12))
     # the nodes and the pixels without a node around them in one evaluation
     node_count = np.count_nonzero(node_valid)
@@ -820,11 +877,10 @@ def _sampled_fields(valid, evaluate, stride):
     weighted = np.zeros((len(nodes), len(rows), len(columns)))
     for corner_rows, corner_columns, weight in corners:
         weighted += weight * nodes[:, corner_rows][:, :, corner_columns]
-    fields = np.zeros((len(nodes), height, width))
-    box = fields[:, first_row:end_row, first_column:end_column]
+    fields = np.zeros((len(nodes), len(rows), len(columns)))
     with np.errstate(invalid="ignore", divide="ignore"):  # where no node weighs: not used
-        np.divide(weighted, weights, out=box, where=box_valid & (weights > 1e-12))
-    box[:, lonely_rows, lonely_columns] = values[:, node_count:]
+        np.divide(weighted, weights, out=fields, where=box_valid & (weights > 1e-12))
+    fields[:, lonely_rows, lonely_columns] = values[:, node_count:]
     return fields
 
 
