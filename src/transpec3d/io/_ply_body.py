@@ -20,7 +20,9 @@ def read_binary(path: str, file, header: Header, target: Element) -> dict[str, n
     if offset is not None:
         file.seek(offset)
         record = np.fromfile(file, target.record_dtype(endian), target.count)
-        return _native_columns(record)
+        # Views of the rows just read (fresh and writable), not copies: the callers stack
+        # the columns they use, which would otherwise copy them twice.
+        return _native_columns(record, copy=False)
     file.seek(header.data_offset)
     buffer = file.read()
     offset = 0
@@ -67,9 +69,11 @@ def _check_size(path: str, size: int, expected: int) -> None:
         )
 
 
-def _native_columns(record: np.ndarray) -> dict[str, np.ndarray]:
+def _native_columns(record: np.ndarray, copy: bool = True) -> dict[str, np.ndarray]:
+    """The columns of `record` in native byte order; without `copy`, those already in it
+    are views of `record`."""
     return {
-        name: record[name].astype(record.dtype[name].newbyteorder("="))
+        name: record[name].astype(record.dtype[name].newbyteorder("="), copy=copy)
         for name in record.dtype.names
     }
 

@@ -53,7 +53,9 @@ def read_ply(
     dict of str to numpy.ndarray
         Property name to a 1-D array of length ``count`` in the file's scalar type (native
         byte order). A list property (as in a mesh's faces) comes back as a 1-D object array
-        whose items are 1-D arrays of the list's item type.
+        whose items are 1-D arrays of the list's item type. In a binary file of the
+        machine's byte order without lists, the arrays are strided views of the rows read
+        (no copy).
 
     Raises
     ------
