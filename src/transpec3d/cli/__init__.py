@@ -13,7 +13,10 @@ Ctrl-C (SIGINT), 143 after SIGTERM (one line on stderr, no traceback).
 
 from __future__ import annotations
 
+import atexit
+import os
 import sys
+import threading
 
 import click
 
@@ -30,6 +33,11 @@ __all__ = ["cli", "entry_point", "main"]
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit status instead of raising (for tests)."""
+    # Before any command loads NumPy: one OpenBLAS thread in every command's own process.
+    # A second one only spins beside a pool's workers or numba's threads, and its start
+    # alone costs a short command 30 ms of CPU (see docs/design.md §11).
+    import transpec3d.pipeline._one_blas_thread  # noqa: F401
+
     with stop_signals_raise():
         try:
             cli.main(args=argv, prog_name="transpec3d", standalone_mode=False)
@@ -57,5 +65,24 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def entry_point() -> None:
-    """Console-script entry point."""
-    sys.exit(main())
+    """Console-script entry point: :func:`main`, then :func:`exit_without_teardown`."""
+    exit_without_teardown(main())
+
+
+def exit_without_teardown(status: int) -> None:
+    """End the process with `status` as a normal exit would, minus the interpreter's teardown.
+
+    The teardown frees every object of every module one by one, about 20 ms of CPU once
+    NumPy is loaded (as long as a short command's reading and writing); the operating
+    system frees the memory at once instead. What an exit must do still happens first:
+    other threads are joined as at a normal exit, atexit handlers run (a pool's workers
+    end) and stdout and stderr are flushed. Files are closed by the commands themselves.
+    """
+    threading._shutdown()  # what the interpreter's exit runs first: joins non-daemon threads
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or file: nothing more to deliver
+            pass
+    os._exit(status)

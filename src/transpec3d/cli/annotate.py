@@ -65,10 +65,6 @@ def annotate_command(capture, rig_path, out, workers, scheduler, raster_filter, 
     \b
     Example: transpec3d annotate capture --rig capture/rig.yaml -o dataset --workers 2
     """
-    # Before NumPy loads: where this process annotates itself (one worker, one core), a
-    # second BLAS thread only spins beside it (40 full-resolution scenes: 8 of 32 CPU-s)
-    import transpec3d.pipeline._one_blas_thread  # noqa: F401
-
     if scheduler in (None, "local") and workers != 1:
         from transpec3d.pipeline._pool import start_default_pool
 

@@ -26,9 +26,6 @@ def calibrate_command(capture, out, bootstrap, json_mode, quiet):
     \b
     Example: transpec3d calibrate capture -o capture/rig.yaml
     """
-    # Before NumPy loads: this process calibrates sensor2 beside the pool's workers, one per
-    # core, where a second BLAS thread only spins (demo capture, loaded host: its CPU 12 -> 4 s)
-    import transpec3d.pipeline._one_blas_thread  # noqa: F401
     from transpec3d.pipeline._pool import start_default_pool
 
     start_default_pool("transpec3d.pipeline.calibrate")  # it imports while this process does

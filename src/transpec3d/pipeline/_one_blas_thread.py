@@ -1,5 +1,5 @@
 """One OpenBLAS thread in each worker of the local pool (:mod:`transpec3d.pipeline._pool`)
-and of a ``dask-local`` cluster, and in the annotate and calibrate commands' own process.
+and of a ``dask-local`` cluster, and in the command line's own process (every command).
 
 The pool's fork server imports this module first, before NumPy loads OpenBLAS (which reads
 ``OPENBLAS_NUM_THREADS`` once, when it loads), so every worker forked from it multiplies its
