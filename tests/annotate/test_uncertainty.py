@@ -3,6 +3,7 @@
 import dataclasses
 from types import SimpleNamespace
 
+import cv2
 import numpy as np
 import pytest
 
@@ -12,6 +13,9 @@ from transpec3d.annotate.uncertainty import (
     DEFAULT_SENSOR1_NOISE_MM,
     FILL_UNCERTAINTY_PX,
     UncertaintyModel,
+    _calibration_chains,
+    _calibration_variance,
+    _distorted_pixels,
     cloud_disparity_slope,
     interpolation_point_bounds,
     occlusion_edge_bounds,
@@ -20,7 +24,7 @@ from transpec3d.annotate.uncertainty import (
 )
 from transpec3d.capture import SceneInputs
 from transpec3d.dataset.layout import UNCERTAINTY_FILE, read_manifest, scene_dir
-from transpec3d.geometry.transform import make_transform
+from transpec3d.geometry.transform import apply_transform, make_transform, rotation_about_axis
 from transpec3d.io.image import read_image
 from transpec3d.io.pfm import read_pfm
 from transpec3d.pipeline.annotate import annotate_capture
@@ -400,3 +404,88 @@ def test_occlusion_edge_bounds_the_far_pixels_beside_a_nearer_surface():
     assert bound[5, 6] > 20 and bound[5, 12] > 20 and bound[2, 9] > 20
     assert bound[5, 5] == 0 and bound[5, 14] == 0 and bound[1, 9] == 0
     assert bound[10, 2] == 0  # a plane on its own is no edge, however tilted
+
+
+def test_the_stacked_projection_is_opencvs_for_every_distortion_model():
+    """Three cameras at once, each with its own K and D (4 ... 14 coefficients)."""
+    rng = np.random.default_rng(3)
+    points = np.column_stack([rng.uniform(-150, 150, 200), rng.uniform(-100, 100, 200),
+                              rng.uniform(400, 900, 200)])
+    for count in (4, 5, 8, 12, 14):
+        cameras = [(np.array([[900.0 + 40 * c, 0, 640 + c], [0, 905.0 - 30 * c, 480], [0, 0, 1]]),
+                    rng.normal(0, 0.03, count)) for c in range(3)]
+        expected = [cv2.projectPoints(points, np.zeros(3), np.zeros(3), K, D)[0][:, 0]
+                    for K, D in cameras]
+        padded = np.array([np.pad(D, (0, 14 - count)) for _, D in cameras])
+        got = _distorted_pixels(np.broadcast_to(points, (3, *points.shape)),
+                                np.array([K for K, _ in cameras]), padded)
+        np.testing.assert_allclose(got, np.array(expected), rtol=0, atol=1e-9)
+
+
+def _distorted_rig(samples=()):
+    K1 = np.array([[1000.0, 0, 330], [0, 1002.0, 238], [0, 0, 1]])
+    K2 = np.array([[990.0, 0, 318], [0, 991.0, 244], [0, 0, 1]])
+    D1, D2 = np.array([-0.06, 0.09, 4e-4, -3e-4, 0.0]), np.array([-0.05, 0.07, -2e-4, 1e-4, 0.01])
+    R = rotation_about_axis([0.1, 1.0, 0.05], np.radians(1.5))
+    calib = rectify_calibration(K1, D1, K2, D2, R, [-80.0, 0.5, 1.0], (640, 480))
+    T_wcs_to_s = make_transform(rotation_about_axis([1.0, 0, 0], 0.3), [5.0, -20.0, 600.0])
+    return Rig(sensor2=calib, axis=TurningAxis(np.array([0.0, 0.0, 10.0]),
+                                               np.array([0.0, -1.0, 0.02])),
+               delta_alpha_deg=0.0, specimen_angle_deg=0.0,
+               T_wcs_to_gt=make_transform(rotation_about_axis([0, 1.0, 0], 0.4), [50.0, 0, 550]),
+               T_wcs_to_s=T_wcs_to_s,
+               uncertainty=RigUncertainty("bootstrap", 0.0, 0.0, tuple(samples)))
+
+
+def _perturbed_samples(rig, count, rng):
+    """Candidate rigs: every parameter of the chain and of the raw cameras moved a little."""
+    calib, samples = rig.sensor2, []
+    for _ in range(count):
+        raw = tuple(np.asarray(value, float) + rng.normal(0, 1e-3, np.shape(value))
+                    * np.abs(value).max()
+                    for value in (calib.K1, calib.D1, calib.K2, calib.D2, calib.R, calib.T))
+        axis = TurningAxis(rig.axis.point + rng.normal(0, 0.2, 3),
+                           rig.axis.direction + rng.normal(0, 1e-3, 3))
+        moved = make_transform(rotation_about_axis(rng.normal(0, 1, 3), 1e-4),
+                               rng.normal(0, 0.05, 3))
+        samples.append(RigSample(sensor2_raw=raw, axis=axis, delta_alpha_deg=0.0,
+                                 T_wcs_to_gt=moved @ rig.T_wcs_to_gt,
+                                 T_wcs_to_s=moved @ rig.T_wcs_to_s, scale_factor=1.0))
+    return samples
+
+
+def test_the_samples_projected_at_once_give_the_variance_of_a_loop_over_them():
+    """The calibration term's stacked chains against each sample's own chain, projected
+    with cv2.projectPoints and rectified sample by sample (the plain way)."""
+    rng = np.random.default_rng(5)
+    rig = _distorted_rig()
+    samples = _perturbed_samples(rig, 6, rng)
+    angle, calib = 37.0, rig.sensor2
+    points_gt = apply_transform(rig.at_table_angle(angle).T_s_to_gt, np.column_stack(
+        [rng.uniform(-60, 60, 50), rng.uniform(-40, 40, 50), rng.uniform(550, 650, 50)]))
+    slope = rng.normal(0, 0.05, (2, 50))
+    got = _calibration_variance(points_gt, slope, calib,
+                                _calibration_chains(rig, angle, samples))
+
+    def seen(raw, T_gt_to_s):
+        K1, D1, K2, D2, R, T = raw
+        points_s = apply_transform(T_gt_to_s, points_gt)
+        left = cv2.projectPoints(points_s, np.zeros(3), np.zeros(3), K1, D1)[0]
+        right = cv2.projectPoints(points_s @ R.T + T, np.zeros(3), np.zeros(3), K2, D2)[0]
+        left, right = (cv2.undistortPointsIter(pixels, K, D, R_rect, P, criteria)[:, 0]
+                       for pixels, K, D, R_rect, P in ((left, calib.K1, calib.D1, calib.R1,
+                                                        calib.P1),
+                                                       (right, calib.K2, calib.D2, calib.R2,
+                                                        calib.P2)))
+        return left[:, 0], left[:, 1], left[:, 0] - right[:, 0]
+
+    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+    x0, y0, d0 = seen((calib.K1, calib.D1, calib.K2, calib.D2, calib.R, calib.T),
+                      rig.at_table_angle(angle).T_gt_to_s)
+    errors = []
+    for sample in samples:
+        x, y, d = seen(sample.sensor2_raw, sample.T_gt_to_s(angle))
+        errors.append((d - d0) - slope[0] * (x - x0) - slope[1] * (y - y0))
+    expected = np.var(errors, axis=0)
+    assert expected.min() > 1e-6  # the samples do move the points
+    np.testing.assert_allclose(got, expected, rtol=1e-9)

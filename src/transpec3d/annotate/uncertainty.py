@@ -129,6 +129,8 @@ FIELD_STRIDE_PX = 8
 _TABLE_STEP_DEG = 0.01
 # |second difference| / 8: the largest error of linear interpolation over one raster step.
 _INTERPOLATION_DIVISOR = 8.0
+# OpenCV's distortion coefficients: k1, k2, p1, p2, k3, k4, k5, k6, s1, s2, s3, s4, τx, τy
+_DISTORTION_COEFFICIENTS = 14
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
 
 
@@ -954,45 +956,138 @@ def _table_angle_variance(points_gt, slope, rig, table_angle_deg, sigma_deg) -> 
     return np.nan_to_num(2.0 * (sigma_deg * error) ** 2, nan=0.0)
 
 
-def _calibration_chains(rig, table_angle_deg, samples) -> list:
-    """``(raw_cameras, T_gt_to_s)`` of the nominal rig, then of each sample, at the table
-    angle (raw cameras ``(K1, D1, K2, D2, R, T)`` as float arrays)."""
+@dataclass(frozen=True)
+class _Chains:
+    """The nominal rig's chain and raw cameras, then each sample's, stacked (C chains).
+
+    ``rotation`` (C, 3, 3) and ``translation`` (C, 3) carry the gt frame into the raw left
+    camera s at the scene's table angle; ``K1``, ``K2`` (C, 3, 3), ``D1``, ``D2`` (C, 14:
+    OpenCV's coefficients, zeros appended), ``R`` (C, 3, 3) and ``T`` (C, 3) are the raw
+    stereo cameras.
+    """
+
+    rotation: np.ndarray
+    translation: np.ndarray
+    K1: np.ndarray
+    D1: np.ndarray
+    K2: np.ndarray
+    D2: np.ndarray
+    R: np.ndarray
+    T: np.ndarray
+
+
+def _calibration_chains(rig, table_angle_deg, samples) -> _Chains:
+    """The :class:`_Chains` of the nominal rig and of each sample, at the table angle."""
     calib = rig.sensor2
-    nominal_raw = (calib.K1, calib.D1, calib.K2, calib.D2, calib.R, calib.T)
-    chains = [(nominal_raw, rig.at_table_angle(table_angle_deg).T_gt_to_s)]
-    chains += [(sample.sensor2_raw, sample.T_gt_to_s(table_angle_deg)) for sample in samples]
-    return [(tuple(np.asarray(value, dtype=float) for value in raw_cameras), T_gt_to_s)
-            for raw_cameras, T_gt_to_s in chains]
+    nominal = rig.at_table_angle(table_angle_deg).T_gt_to_s
+    motions = _table_motions(np.array([sample.axis.point for sample in samples], float),
+                             np.array([sample.axis.direction for sample in samples], float),
+                             table_angle_deg)
+    # T_gt_to_s(α) = T_wcs_to_s · M(α) · T_gt_to_wcs, as RigSample.T_gt_to_s
+    chained = (np.array([sample.T_wcs_to_s for sample in samples], float) @ motions
+               @ np.array([sample.T_gt_to_wcs for sample in samples]))
+    T_gt_to_s = np.concatenate([np.asarray(nominal, float)[None], chained])
+    raw = [(calib.K1, calib.D1, calib.K2, calib.D2, calib.R, calib.T),
+           *(sample.sensor2_raw for sample in samples)]
+
+    def stacked(index, shape):
+        return np.array([np.asarray(cameras[index], float).reshape(shape) for cameras in raw])
+
+    def distortions(index):
+        return np.array([np.pad(np.asarray(cameras[index], float).ravel(),
+                                (0, _DISTORTION_COEFFICIENTS - np.size(cameras[index])))
+                         for cameras in raw])
+
+    return _Chains(T_gt_to_s[:, :3, :3], T_gt_to_s[:, :3, 3], stacked(0, (3, 3)),
+                   distortions(1), stacked(2, (3, 3)), distortions(3), stacked(4, (3, 3)),
+                   stacked(5, 3))
 
 
-def _calibration_variance(points_gt, slope, calib, chains) -> np.ndarray:
+def _table_motions(axis_points, axis_directions, angle_deg) -> np.ndarray:
+    """The table turns ``M(α)`` (S, 4, 4) about S axes (points and directions (S, 3), wcs)
+    by one angle (degrees): :func:`~transpec3d.rig.chain.table_motion` for each axis."""
+    angle = np.deg2rad(angle_deg)
+    unit = axis_directions / np.linalg.norm(axis_directions, axis=1, keepdims=True)
+    cross = np.zeros((len(unit), 3, 3))
+    cross[:, 0, 1], cross[:, 0, 2], cross[:, 1, 2] = -unit[:, 2], unit[:, 1], -unit[:, 0]
+    cross -= cross.transpose(0, 2, 1)
+    # Rodrigues, as geometry.transform.rotation_about_axis
+    rotation = np.eye(3) + np.sin(angle) * cross + (1.0 - np.cos(angle)) * cross @ cross
+    motions = np.zeros((len(unit), 4, 4))
+    motions[:, :3, :3] = rotation
+    motions[:, :3, 3] = axis_points - np.einsum("sij,sj->si", rotation, axis_points)
+    motions[:, 3, 3] = 1.0
+    return motions
+
+
+def _calibration_variance(points_gt, slope, calib, chains: _Chains) -> np.ndarray:
     """Variance over the samples of the fixed-pixel error (M,) of seeing the points through
-    each sample's chain and raw cameras (`chains` of :func:`_calibration_chains`, the
-    nominal rig's first), rectified with the nominal rig `calib`."""
-    reference, *seen = _seen_through(chains, points_gt, calib)
-    errors = np.stack([_fixed_pixel_errors(view, reference, slope) for view in seen])
+    each sample's chain and raw cameras (the nominal rig's first), rectified with the
+    nominal rig `calib`."""
+    x, y, d = _seen_through(chains, points_gt, calib)
+    errors = _fixed_pixel_errors((x[1:], y[1:], d[1:]), (x[0], y[0], d[0]), slope)
     return np.nan_to_num(errors.var(axis=0), nan=0.0)
 
 
-def _seen_through(chains, points_gt, calib) -> list:
-    """Per chain ``(raw_cameras, T_gt_to_s)`` (raw cameras ``(K1, D1, K2, D2, R, T)``), the
-    points' ``(x, y, d)`` in the nominal rectified images; the rectification of all chains'
-    raw pixels is one call per camera (the nominal rectification is the same for all)."""
-    raw_left, raw_right = [], []
-    for (K1, D1, K2, D2, R, T), T_gt_to_s in chains:
-        points_s = apply_transform(T_gt_to_s, points_gt)
-        raw_left.append(cv2.projectPoints(points_s, np.zeros(3), np.zeros(3), K1, D1)[0])
-        raw_right.append(cv2.projectPoints(points_s @ R.T + T.reshape(3), np.zeros(3),
-                                           np.zeros(3), K2, D2)[0])
-    left = _rectified(np.concatenate(raw_left), calib.K1, calib.D1, calib.R1, calib.P1)
-    right = _rectified(np.concatenate(raw_right), calib.K2, calib.D2, calib.R2, calib.P2)
-    return [(one_left[:, 0], one_left[:, 1], one_left[:, 0] - one_right[:, 0])
-            for one_left, one_right in zip(np.split(left, len(chains)),
-                                           np.split(right, len(chains)), strict=True)]
+def _seen_through(chains: _Chains, points_gt, calib) -> np.ndarray:
+    """``(x, y, d)`` (3, C, M) of the points (M, 3, gt frame) seen through each chain's
+    transform and raw cameras, in the nominal rectified images (one rectification per
+    camera for all chains: the nominal one is the same for all)."""
+    points_s = points_gt @ chains.rotation.transpose(0, 2, 1) + chains.translation[:, None]
+    raw_left = _distorted_pixels(points_s, chains.K1, chains.D1)
+    raw_right = _distorted_pixels(points_s @ chains.R.transpose(0, 2, 1) + chains.T[:, None],
+                                  chains.K2, chains.D2)
+    left = _rectified(raw_left, calib.K1, calib.D1, calib.R1, calib.P1).reshape(
+        raw_left.shape)
+    right = _rectified(raw_right, calib.K2, calib.D2, calib.R2, calib.P2).reshape(
+        raw_right.shape)
+    return np.stack([left[..., 0], left[..., 1], left[..., 0] - right[..., 0]])
+
+
+def _distorted_pixels(points, K, D) -> np.ndarray:
+    """Raw pixels (C, M, 2) of points (C, M, 3) in C cameras' frames, each through its own
+    camera matrix K (C, 3, 3) and OpenCV distortion D (C, 14): ``cv2.projectPoints``'s
+    model and order of operations, for all cameras at once."""
+    k = D[:, :, None]
+    inverse_depth = 1.0 / points[..., 2]
+    x, y = points[..., 0] * inverse_depth, points[..., 1] * inverse_depth
+    r2 = x * x + y * y
+    r4, xy2 = r2 * r2, 2.0 * x * y
+    r6 = r4 * r2
+    radial = 1.0 + k[:, 0] * r2 + k[:, 1] * r4 + k[:, 4] * r6
+    inverse_rational = 1.0 / (1.0 + k[:, 5] * r2 + k[:, 6] * r4 + k[:, 7] * r6)
+    x_distorted = (x * radial * inverse_rational + k[:, 2] * xy2
+                   + k[:, 3] * (r2 + 2.0 * x * x) + k[:, 8] * r2 + k[:, 9] * r4)
+    y_distorted = (y * radial * inverse_rational + k[:, 2] * (r2 + 2.0 * y * y)
+                   + k[:, 3] * xy2 + k[:, 10] * r2 + k[:, 11] * r4)
+    if np.any(D[:, 12:]):  # a tilted sensor
+        tilt = _tilt_matrices(D[:, 12], D[:, 13])
+        plane = (np.stack([x_distorted, y_distorted, np.ones_like(x)], axis=-1)
+                 @ tilt.transpose(0, 2, 1))
+        inverse_z = 1.0 / plane[..., 2]
+        x_distorted, y_distorted = plane[..., 0] * inverse_z, plane[..., 1] * inverse_z
+    return np.stack([x_distorted * K[:, 0, 0, None] + K[:, 0, 2, None],
+                     y_distorted * K[:, 1, 1, None] + K[:, 1, 2, None]], axis=-1)
+
+
+def _tilt_matrices(tau_x, tau_y) -> np.ndarray:
+    """OpenCV's tilted-sensor projections (C, 3, 3) of the angles τx, τy (rad, (C,))."""
+    cos_x, sin_x, cos_y, sin_y = np.cos(tau_x), np.sin(tau_x), np.cos(tau_y), np.sin(tau_y)
+    zeros, ones = np.zeros_like(tau_x), np.ones_like(tau_x)
+    about_x = np.stack([ones, zeros, zeros, zeros, cos_x, sin_x, zeros, -sin_x, cos_x],
+                       axis=-1).reshape(-1, 3, 3)
+    about_y = np.stack([cos_y, zeros, -sin_y, zeros, ones, zeros, sin_y, zeros, cos_y],
+                       axis=-1).reshape(-1, 3, 3)
+    rotation = about_y @ about_x
+    projection = np.zeros_like(rotation)
+    projection[:, 0, 0] = projection[:, 1, 1] = rotation[:, 2, 2]
+    projection[:, 0, 2], projection[:, 1, 2] = -rotation[:, 0, 2], -rotation[:, 1, 2]
+    projection[:, 2, 2] = 1.0
+    return projection @ rotation
 
 
 def _rectified(raw, K, D, R, P) -> np.ndarray:
-    """Raw pixels (M, 1, 2) -> rectified (M, 2), iterated to convergence."""
+    """Raw pixels (..., 2) -> rectified (N, 2), iterated to convergence."""
     return cv2.undistortPointsIter(np.ascontiguousarray(raw, dtype=np.float64).reshape(-1, 1, 2),
                                    *(np.asarray(value, dtype=float) for value in (K, D, R, P)),
                                    _UNDISTORT_CRITERIA).reshape(-1, 2)
