@@ -83,6 +83,39 @@ def test_a_failing_commit_puts_back_what_was_there(tmp_path, monkeypatch):
     assert tree(out) == before
 
 
+def test_one_file_replaces_the_old_one_in_one_rename_without_a_backup(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "image.pfm").write_text("old")
+    folders = []
+    real_mkdtemp = outdir.tempfile.mkdtemp
+    monkeypatch.setattr(outdir.tempfile, "mkdtemp",
+                        lambda **options: folders.append(options["prefix"])
+                        or real_mkdtemp(**options))
+    with OutputFolder(out) as folder:
+        folder.path("image.pfm").write_text("new")
+    assert tree(out) == {"image.pfm": b"new"}
+    assert [prefix.startswith(STAGING_PREFIX) for prefix in folders] == [True]
+
+
+def test_one_file_whose_rename_fails_leaves_the_old_one(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "image.pfm").write_text("old")
+    real_replace = os.replace
+
+    def replace(source, target):
+        if STAGING_PREFIX in str(source) and Path(target).parent == out:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_replace(source, target)
+
+    monkeypatch.setattr(outdir.os, "replace", replace)
+    with pytest.raises(OutputError, match="no space left on device"):
+        with OutputFolder(out) as folder:
+            folder.path("image.pfm").write_text("new")
+    assert tree(out) == {"image.pfm": b"old"}
+
+
 @pytest.mark.parametrize("output, relation", [("cap", "is"), ("cap/set", "lies inside"),
                                               (".", "contains")])
 def test_an_output_overlapping_an_input_is_refused_before_writing(tmp_path, output, relation):

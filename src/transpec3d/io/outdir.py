@@ -292,11 +292,28 @@ class OutputFolder:
         for leftover in filter(is_atomic_temporary, list(self.staging.rglob(".*"))):
             if leftover.is_file():
                 leftover.unlink()
+        entries = sorted(self.staging.iterdir())
+        single = self.root / entries[0].name if len(entries) == 1 else None
+        if single is not None and entries[0].is_file() and not single.is_dir():
+            # One file: one rename puts it in place or fails leaving the old one, so there is
+            # nothing to put back and no backup folder to make and remove (removing a folder
+            # waits ~4 ms for this project's disk, as long as a quick command's writing).
+            self._refuse_link(single)
+            with output_errors(self.root):
+                os.replace(entries[0], single)
+        elif entries:
+            self._move_all_in(entries)
+        shutil.rmtree(self.staging, ignore_errors=True)
+        self.staging = None
+
+    def _move_all_in(self, entries: list[Path]) -> None:
+        """Move the staged `entries` to their places, the replaced ones kept in a backup
+        folder until every move succeeded (and put back if one fails)."""
         moved: list[tuple[Path, Path | None]] = []
         backups = Path(tempfile.mkdtemp(prefix=_BACKUP_PREFIX, dir=self.root))
         try:
             with output_errors(self.root):
-                for entry in sorted(self.staging.iterdir()):
+                for entry in entries:
                     self._move_in(entry, self.root / entry.name, backups, moved,
                                   whole=entry.name in self.replace)
         except BaseException:
@@ -307,14 +324,16 @@ class OutputFolder:
             shutil.rmtree(backups, ignore_errors=True)
             raise
         shutil.rmtree(backups, ignore_errors=True)
-        shutil.rmtree(self.staging, ignore_errors=True)
-        self.staging = None
 
-    def _move_in(self, staged: Path, target: Path, backups: Path,
-                 moved: list[tuple[Path, Path | None]], whole: bool) -> None:
+    @staticmethod
+    def _refuse_link(target: Path) -> None:
         if target.is_symlink():
             raise OutputError(target, "is a symbolic link; the writer never writes through "
                                       "or removes links: remove it first")
+
+    def _move_in(self, staged: Path, target: Path, backups: Path,
+                 moved: list[tuple[Path, Path | None]], whole: bool) -> None:
+        self._refuse_link(target)
         if staged.is_dir() and target.is_dir() and not whole:
             for entry in sorted(staged.iterdir()):
                 self._move_in(entry, target / entry.name, backups, moved, whole=False)
