@@ -14,10 +14,9 @@ predictions are missing); the text output shows "–" and "inf" for them.
 
 from __future__ import annotations
 
-import json
 import math
+import os
 from collections.abc import Iterable, Mapping
-from pathlib import PurePath
 
 import click
 
@@ -50,7 +49,8 @@ def emit(summary: Mapping, lines: Iterable, *, json_mode: bool, quiet: bool,
         The summary as plain values (dicts, lists, str, numbers, paths, NumPy scalars).
     lines : iterable
         The text form: each item a str (printed as it is) or a rich renderable such as a
-        table. Ignored with `json_mode` or `quiet`.
+        table. Ignored with `json_mode` or `quiet`, so a generator of the lines runs only
+        when they are printed (rich's tables cost a process 60 ms of imports).
     json_mode, quiet : bool
         The ``--json`` and ``--quiet`` flags; `json_mode` wins.
     width : int
@@ -100,6 +100,8 @@ def to_json(summary: Mapping) -> str:
     >>> to_json({"a95": float("inf"), "files": 3})
     '{"a95": null, "files": 3}'
     """
+    import json  # only for --json
+
     return json.dumps(json_safe(summary), allow_nan=False, ensure_ascii=False)
 
 
@@ -117,8 +119,8 @@ def json_safe(value):
         return {str(key): json_safe(item) for key, item in value.items()}
     if isinstance(value, (str, bool)) or value is None:
         return value
-    if isinstance(value, PurePath):
-        return str(value)
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
     if hasattr(value, "tolist"):  # NumPy scalars and arrays
         return json_safe(value.tolist())
     if isinstance(value, float):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterator
 
 import click
 
@@ -100,16 +101,14 @@ def evaluate_command(dataset, method, predictions, split, resolution, missing, o
                                    scheduler=scheduler)
     rows = summary_rows(results)
     contrast = material_contrast(results)
-    lines = (_tables(results, rows) + ([contrast] if contrast else [])
-             + [_uncertainty_line(results["gt_uncertainty"])])
     summary = {key: results[key] for key in ("dataset", "method", "resolution", "missing",
                                              "missing_description", "split", "seconds", "out_dir",
                                              "gt_uncertainty", "warnings")}
-    lines += placement_lines(results["placement"])
     summary.update(n_images=len(results["images"]), rows=rows, material_contrast=contrast,
                    placement=dataclasses.asdict(results["placement"]))
     warn(results["warnings"])
-    emit(summary, lines, json_mode=json_mode, quiet=quiet, width=132)
+    emit(summary, _dataset_lines(results, rows, contrast), json_mode=json_mode, quiet=quiet,
+         width=132)
 
 
 def _scheduler_asked_for(scheduler) -> bool:
@@ -127,8 +126,17 @@ def _format(value) -> str:
     return f"{value:.2f}"
 
 
+def _dataset_lines(results: dict, rows: list[dict], contrast: str | None) -> Iterator:
+    """The printed form of a data set's scores, made only when it is printed."""
+    yield from _tables(results, rows)
+    if contrast:
+        yield contrast
+    yield _uncertainty_line(results["gt_uncertainty"])
+    yield from placement_lines(results["placement"])
+
+
 def _tables(results: dict, rows: list[dict]) -> list:
-    """The printed form: a rich table per grouping, then where the results are."""
+    """A rich table per grouping, then where the results are."""
     from rich import box
     from rich.table import Table
 

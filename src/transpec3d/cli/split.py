@@ -23,13 +23,23 @@ def split_command(dataset, ratios, seed, json_mode, quiet):
     \b
     Example: transpec3d split dataset --ratios 0.7 0.2 0.1 --seed 0
     """
+    from transpec3d.pipeline.split import SplitParams, split_dataset
+
+    result = split_dataset(dataset, build(SplitParams, ratios=ratios, seed=seed))
+    warn(result.warnings)
+    summary = {"dataset": dataset, "ratios": result.ratios, "splits": result.splits,
+               "achieved": result.achieved, "counts": result.counts,
+               "object_groups": len(result.groups), "warnings": result.warnings}
+    emit(summary, _summary_lines(result, dataset), json_mode=json_mode, quiet=quiet)
+
+
+def _summary_lines(result, dataset):
+    """The achieved split as a table, made only when it is printed."""
     from rich import box
     from rich.table import Table
 
     from transpec3d.dataset.split import SPLIT_NAMES
-    from transpec3d.pipeline.split import SplitParams, split_dataset
 
-    result = split_dataset(dataset, build(SplitParams, ratios=ratios, seed=seed))
     targets = " / ".join(f"{100 * r:.1f}" for r in result.ratios)
     table = Table(title=f"achieved split (target {targets} %)", box=box.SIMPLE_HEAD)
     table.add_column("category")
@@ -39,9 +49,5 @@ def split_command(dataset, ratios, seed, json_mode, quiet):
     for key, shares in result.achieved.items():
         table.add_row(key, str(sum(result.counts[key].values())),
                       *(f"{100 * shares[name]:.1f}" for name in SPLIT_NAMES))
-    warn(result.warnings)
-    summary = {"dataset": dataset, "ratios": result.ratios, "splits": result.splits,
-               "achieved": result.achieved, "counts": result.counts,
-               "object_groups": len(result.groups), "warnings": result.warnings}
-    lines = [table, f"{len(result.groups)} object group(s); lists in {dataset}/splits/"]
-    emit(summary, lines, json_mode=json_mode, quiet=quiet)
+    yield table
+    yield f"{len(result.groups)} object group(s); lists in {dataset}/splits/"
