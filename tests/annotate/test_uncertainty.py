@@ -288,6 +288,22 @@ def test_the_interpolation_bound_is_an_eighth_of_the_second_difference():
         np.median(interpolation_point_bounds(noisy, index, np.zeros(len(index))))
 
 
+def test_curvature_under_sensor1s_noise_is_read_over_two_raster_steps():
+    # Δ² = 0.02 px per raster step², below the one-step difference's noise √6 σ = 0.024 px
+    # (which left the bound at 0), 4x that over two steps
+    rx, ry = (v.ravel() for v in np.meshgrid(np.arange(40), np.arange(40)))
+    index = np.column_stack([rx, ry])
+    rng = np.random.default_rng(3)
+    noise = np.full(len(index), 0.01**2)
+    curved = 0.5 * 0.02 * rx**2.0 + rng.normal(0.0, 0.01, len(index))
+    ratio = np.median(interpolation_point_bounds(curved, index, noise)) / (0.02 / 8)
+    assert 0.5 < ratio < 1.2
+    # a step beside the point is capped at the one-step triples' noise, not 100 / 4 / 8 px
+    stepped = np.where(rx >= 20, 100.0, 0.0) + rng.normal(0.0, 0.01, len(index))
+    bounds = interpolation_point_bounds(stepped, index, noise)
+    assert bounds[(rx == 19) | (rx == 20)].max() < 2 * 3 * np.sqrt(6) * 0.01 / 8
+
+
 def test_without_uncertainty_or_full_resolution_nothing_is_computed():
     outputs = annotate_scene(_wall_inputs(), _wall_rig(), AnnotateParams(uncertainty=False))
     assert outputs.uncertainty is None

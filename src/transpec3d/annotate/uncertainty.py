@@ -44,8 +44,13 @@ variance map (:class:`UncertaintyComponents`); u is the square root of their sum
     the points' disparities along the raster: the ``h² f''/8`` of linear interpolation).
     Per point, ``(c_x + c_y) / 8`` with ``c`` the smallest |Δ²d| of the three raster
     triples around the point along x and y (so that a step to another surface on one side
-    does not count), its noise part ``6 σ_d²`` removed; projected with the disparity's own
-    triangle weights (``extra_values``). A bound used as a standard uncertainty.
+    does not count), its noise part ``6 σ_d²`` removed. The triples span two raster steps
+    (``|Δ²₂d| / 4``: 4x the signal, the same noise, so that a limb's curvature is not lost
+    under sensor1's noise), capped at the one-step value plus 3 times its noise ``√6 σ_d``
+    (a step beside the point is in the two-step triples, not in the one-step triple on its
+    other side); one step where the point has no two-step triple. Projected with the
+    disparity's own triangle weights (``extra_values``). A bound used as a standard
+    uncertainty.
 ``occlusion_edge``
     Where a nearer surface ends in front of a farther one, TMRP's triangles of the near
     surface stop at its last raster point; its true edge lies up to one raster step beyond,
@@ -129,6 +134,12 @@ FIELD_STRIDE_PX = 8
 _TABLE_STEP_DEG = 0.01
 # |second difference| / 8: the largest error of linear interpolation over one raster step.
 _INTERPOLATION_DIVISOR = 8.0
+# The curvature is read over two raster steps, where its second difference is 4x that over
+# one and sensor1's noise in it the same (one step left the limbs' curvature under the
+# noise); a two-step value above the one-step one by more than this many of the one-step
+# difference's noise has a step to another surface in it, which the one-step triple on the
+# point's other side does not.
+_CURVATURE_CAP_SIGMAS = 3.0
 # OpenCV's distortion coefficients: k1, k2, p1, p2, k3, k4, k5, k6, s1, s2, s3, s4, τx, τy
 _DISTORTION_COEFFICIENTS = 14
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
@@ -565,7 +576,9 @@ def interpolation_point_bounds(disparity, raster_index, point_variances) -> np.n
 
     ``c`` is along each raster axis the smallest |second difference| of the disparities
     among the three raster triples centred on the point and its two neighbours (missing
-    points: no triple; none at all: 0), less the noise's share ``6 σ_d²`` in quadrature.
+    points: no triple; none at all: 0), less the noise's share ``6 σ_d²`` in quadrature:
+    over two raster steps (divided by 4), capped at the one-step value plus
+    ``3 √6 σ_d``, and over one step where there is no two-step triple.
 
     Parameters
     ----------
@@ -667,17 +680,31 @@ def _raster_grids(values, raster_index, border: int = 0):
 
 
 def _smallest_curvature(grid, noise, axis):
-    """|Δ²| along `axis` of the grid (NaN: no point), de-noised, smallest of each point's
-    three triples (0 where none)."""
-    moved = np.moveaxis(grid, axis, 1)
+    """|Δ²| per raster step² along `axis` of the grid (NaN: no point), de-noised (0 where
+    none): over two raster steps where the point has such triples, capped at the one-step
+    value plus :data:`_CURVATURE_CAP_SIGMAS` times its noise; else over one step."""
+    moved, noise = np.moveaxis(grid, axis, 1), np.moveaxis(noise, axis, 1)
+    one_step = _smallest_second_difference(moved, noise, 1)
+    two_steps = _smallest_second_difference(moved, noise, 2)
+    cap = one_step + _CURVATURE_CAP_SIGMAS * np.sqrt(6.0 * noise)
+    curvature = np.where(np.isnan(two_steps), one_step, np.fmin(two_steps, cap))
+    return np.moveaxis(np.nan_to_num(curvature, nan=0.0), 1, axis)
+
+
+def _smallest_second_difference(moved, noise, spacing):
+    """``|d(i + k) - 2 d(i) + d(i - k)| / k²`` along axis 1 (k = `spacing` raster steps),
+    its noise ``6 σ²`` removed in quadrature, the smallest of the triples centred on each
+    point and its two neighbours (NaN where none)."""
+    k = spacing
     second = np.full(moved.shape, np.nan)
-    second[:, 1:-1] = np.abs(moved[:, 2:] - 2.0 * moved[:, 1:-1] + moved[:, :-2])
-    second = np.sqrt(np.maximum(second**2 - 6.0 * np.moveaxis(noise, axis, 1), 0.0),
-                     where=np.isfinite(second), out=np.full(second.shape, np.nan))
+    second[:, k:-k] = np.abs(moved[:, 2 * k:] - 2.0 * moved[:, k:-k] + moved[:, :-2 * k])
+    second = np.sqrt(np.maximum(second**2 - 6.0 * noise, 0.0), where=np.isfinite(second),
+                     out=np.full(second.shape, np.nan))
+    second /= k**2
     smallest = second.copy()
     smallest[:, 1:] = np.fmin(smallest[:, 1:], second[:, :-1])
     smallest[:, :-1] = np.fmin(smallest[:, :-1], second[:, 1:])
-    return np.moveaxis(np.nan_to_num(smallest, nan=0.0), 1, axis)
+    return smallest
 
 
 # --- per pixel: the fields of the table angle and the calibration --------------------------
