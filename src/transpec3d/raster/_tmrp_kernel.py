@@ -664,6 +664,23 @@ def _rasterise_band(
                                 pending_rx[pending] = corner_rx[k]
                                 pending_ry[pending] = corner_ry[k]
                             pending += 1
+                    if pending == 0:
+                        continue
+                    # The pixel's state in scalars while its candidates are added, stored
+                    # once after: stores into the state arrays might alias, so the compiler
+                    # would load it again for every candidate.
+                    sum_weight = sum_weighted_value = reference = 0.0
+                    ref_rx = ref_ry = low_rx = high_rx = low_ry = high_ry = tail = 0
+                    if n > 0:
+                        sum_weight = acc[SUM_WEIGHT, pixel]
+                        sum_weighted_value = acc[SUM_WEIGHTED_VALUE, pixel]
+                        if filtering:
+                            reference = acc[REFERENCE_VALUE, pixel]
+                            ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
+                            low_rx, high_rx = span[pixel, LOW_RX], span[pixel, HIGH_RX]
+                            low_ry, high_ry = span[pixel, LOW_RY], span[pixel, HIGH_RY]
+                        if logging:
+                            tail = log_tail[pixel]
                     for candidate in range(pending):
                         value = pending_value[candidate]
                         weight = pending_weight[candidate]
@@ -671,30 +688,18 @@ def _rasterise_band(
                         if n == 0:
                             # The first candidate sets the sums: acc is never cleared.
                             acc[FIRST_VALUE, pixel] = value
-                            acc[SUM_WEIGHT, pixel] = weight
-                            acc[SUM_WEIGHTED_VALUE, pixel] = weight * value
+                            sum_weight, sum_weighted_value = weight, weight * value
+                            reference, ref_rx, ref_ry = value, rx, ry
+                            low_rx = high_rx = rx
+                            low_ry = high_ry = ry
                         else:
-                            acc[SUM_WEIGHT, pixel] += weight
-                            acc[SUM_WEIGHTED_VALUE, pixel] += weight * value
-                        if filtering:
-                            if n == 0:
-                                acc[REFERENCE_VALUE, pixel] = value
-                                span[pixel, REF_RX] = rx
-                                span[pixel, REF_RY] = ry
-                                span[pixel, LOW_RX] = rx
-                                span[pixel, HIGH_RX] = rx
-                                span[pixel, LOW_RY] = ry
-                                span[pixel, HIGH_RY] = ry
-                            else:
-                                reference = acc[REFERENCE_VALUE, pixel]
+                            sum_weight += weight
+                            sum_weighted_value += weight * value
+                            if filtering:
                                 if value < reference if minimum else value > reference:
-                                    acc[REFERENCE_VALUE, pixel] = value
-                                    span[pixel, REF_RX] = rx
-                                    span[pixel, REF_RY] = ry
-                                span[pixel, LOW_RX] = min(span[pixel, LOW_RX], rx)
-                                span[pixel, HIGH_RX] = max(span[pixel, HIGH_RX], rx)
-                                span[pixel, LOW_RY] = min(span[pixel, LOW_RY], ry)
-                                span[pixel, HIGH_RY] = max(span[pixel, HIGH_RY], ry)
+                                    reference, ref_rx, ref_ry = value, rx, ry
+                                low_rx, high_rx = min(low_rx, rx), max(high_rx, rx)
+                                low_ry, high_ry = min(low_ry, ry), max(high_ry, ry)
                         if logging:
                             # Logged in the pixel's chain, for _finish_band to filter and
                             # _finish_channels to average (entries beyond the log's
@@ -711,12 +716,20 @@ def _rasterise_band(
                                 if n == 0:
                                     log_head[pixel] = log_size
                                 else:
-                                    log_next[log_tail[pixel]] = log_size
-                                log_tail[pixel] = log_size
+                                    log_next[tail] = log_size
+                                tail = log_size
                             log_size += 1
                         n += 1
-                    if pending:
-                        count[pixel] = n
+                    acc[SUM_WEIGHT, pixel] = sum_weight
+                    acc[SUM_WEIGHTED_VALUE, pixel] = sum_weighted_value
+                    if filtering:
+                        acc[REFERENCE_VALUE, pixel] = reference
+                        span[pixel, REF_RX], span[pixel, REF_RY] = ref_rx, ref_ry
+                        span[pixel, LOW_RX], span[pixel, HIGH_RX] = low_rx, high_rx
+                        span[pixel, LOW_RY], span[pixel, HIGH_RY] = low_ry, high_ry
+                    if logging:
+                        log_tail[pixel] = tail
+                    count[pixel] = n
     return log_size
 
 
@@ -854,30 +867,41 @@ def _diagonal_pair(typingctx, f0, f1, f2, f3, g0, g1, g2, g3, orientation, v0, v
         def pair(lane_a, lane_b):
             return _vector(builder, _PAIR, (lane_a, lane_b))
 
-        absolute = cgutils.get_or_insert_function(
-            builder.module, ir.FunctionType(_PAIR, [_PAIR]), "llvm.fabs.v2f64")
+        # The edge signs as the quads _cell_edges computed them, every pair below a shuffle
+        # of their lanes: built from scalar pairs, the compiler moved each lane on its own.
+        f = _vector(builder, _QUAD, (f0, f1, f2, f3))
+        g = _vector(builder, _QUAD, (g0, g1, g2, g3))
 
-        def size_pair(lane_a, lane_b):
-            return builder.call(absolute, [pair(lane_a, lane_b)])
+        def lanes_of(vector, lane_a, lane_b):
+            return builder.shuffle_vector(vector, vector, ir.Constant(
+                ir.VectorType(ir.IntType(32), 2), [lane_a, lane_b]))
 
-        def signs(lane_a, lane_b, relation):
+        turn = _vector(builder, _QUAD, [orientation] * 4)
+        oriented_f, oriented_g = builder.fmul(f, turn), builder.fmul(g, turn)
+        zero = ir.Constant(_PAIR, [0.0, 0.0])
+
+        def signs(vector, lane_a, lane_b, relation):
             # (lane * orientation) relation 0, per lane
-            oriented = builder.fmul(pair(lane_a, lane_b), pair(orientation, orientation))
-            return builder.fcmp_ordered(relation, oriented, ir.Constant(_PAIR, [0.0, 0.0]))
+            return builder.fcmp_ordered(relation, lanes_of(vector, lane_a, lane_b), zero)
 
-        first = signs(f1, f3, ">")
+        first = signs(oriented_f, 1, 3, ">")
         # Inside triangle 0 / 3: f0 and g0 / g3 turn like the cell; inside 1 / 2: f2 and
         # g1 / g2 the other way.
         inside = builder.or_(
-            builder.and_(first, builder.and_(signs(f0, f0, ">="), signs(g0, g3, ">="))),
-            builder.and_(signs(f1, f3, "<"), builder.and_(signs(f2, f2, "<="),
-                                                          signs(g1, g2, "<="))))
+            builder.and_(first, builder.and_(signs(oriented_f, 0, 0, ">="),
+                                             signs(oriented_g, 0, 3, ">="))),
+            builder.and_(signs(oriented_f, 1, 3, "<"),
+                         builder.and_(signs(oriented_f, 2, 2, "<="),
+                                      signs(oriented_g, 1, 2, "<="))))
         found = builder.and_(*_lanes(builder, inside))
+        absolute = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(_QUAD, [_QUAD]), "llvm.fabs.v4f64")
+        size_f, size_g = builder.call(absolute, [f]), builder.call(absolute, [g])
         # Triangle 0: (f1, g0, f0) opposite slots 0, 1, 2; 1: (f2, g1, f1), slots 1, 2, 3;
         # 3: (f0, g3, f3), slots 3, 0, 1; 2: (f3, g2, f2), slots 2, 3, 0.
-        a0 = builder.select(first, size_pair(f1, f0), size_pair(f2, f3))
-        a1 = builder.select(first, size_pair(g0, g3), size_pair(g1, g2))
-        a2 = builder.select(first, size_pair(f0, f3), size_pair(f1, f2))
+        a0 = builder.select(first, lanes_of(size_f, 1, 0), lanes_of(size_f, 2, 3))
+        a1 = builder.select(first, lanes_of(size_g, 0, 3), lanes_of(size_g, 1, 2))
+        a2 = builder.select(first, lanes_of(size_f, 0, 3), lanes_of(size_f, 1, 2))
         w0 = builder.select(first, pair(v0, v3), pair(v1, v2))
         w1 = builder.select(first, pair(v1, v0), pair(v2, v3))
         w2 = builder.select(first, pair(v2, v1), pair(v3, v0))
