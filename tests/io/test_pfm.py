@@ -38,6 +38,24 @@ def test_written_bytes(tmp_path, little_endian):
     assert path.read_bytes() == b"Pf\n1 2\n" + scale + b"\n" + struct.pack(order + "2f", np.inf, 1)
 
 
+@pytest.mark.parametrize("little_endian", [True, False])
+@pytest.mark.parametrize("shape, dtype", [((130, 7), np.float64), ((65, 3, 3), np.float32),
+                                          ((64, 5), np.int16), ((1, 2), np.bool_)])
+def test_written_bytes_of_images_of_several_blocks(tmp_path, little_endian, shape, dtype):
+    rng = np.random.default_rng(5)
+    image = (rng.normal(size=shape) * 100).astype(dtype)
+    if image.dtype.kind == "f":
+        image[rng.random(shape) < 0.2] = np.nan
+    path = tmp_path / "b.pfm"
+    write_pfm(path, image, little_endian=little_endian)
+    order, scale = ("<", "-1.0") if little_endian else (">", "1.0")
+    pixels = image[::-1].astype(order + "f4")
+    pixels[np.isnan(pixels)] = np.inf
+    magic = "PF" if image.ndim == 3 else "Pf"
+    header = f"{magic}\n{shape[1]} {shape[0]}\n{scale}\n".encode()
+    assert path.read_bytes() == header + pixels.tobytes()
+
+
 images = st.one_of(
     hnp.arrays(np.float32, hnp.array_shapes(min_dims=2, max_dims=2, max_side=9)),
     hnp.arrays(np.float32, st.tuples(st.integers(1, 7), st.integers(1, 7), st.just(3))),

@@ -20,6 +20,9 @@ __all__ = ["PfmError", "read_pfm", "write_pfm"]
 
 # Three header fields after the magic; one whitespace byte separates the scale from the data.
 _HEADER = re.compile(rb"(P[Ff])\s+(\d+)\s+(\d+)\s+([-+0-9.eEinfINFaA]+)\s")
+# Rows converted and written at a time: a block that stays in the cache, instead of a
+# full-size float32 copy and NaN mask (a 1680 x 1304 image: 2.5 instead of 11 MB touched).
+_ROWS_PER_BLOCK = 64
 
 
 class PfmError(InputError):
@@ -96,10 +99,19 @@ def write_pfm(path: str | os.PathLike, image, *, little_endian: bool = True) -> 
     if image.dtype.kind not in "fiub":
         raise ValueError(f"a PFM image must be numeric, got {image.dtype}")
     height, width = image.shape[:2]
-    pixels = image[::-1].astype("<f4" if little_endian else ">f4")
-    pixels[np.isnan(pixels)] = np.inf
     magic = "PF" if image.ndim == 3 else "Pf"
     header = f"{magic}\n{width} {height}\n{-1.0 if little_endian else 1.0}\n".encode("ascii")
     with atomic_path(path) as tmp, open(tmp, "wb") as file:
         file.write(header)
-        pixels.tofile(file)
+        _write_rows_bottom_up(file, image, np.dtype("<f4" if little_endian else ">f4"))
+
+
+def _write_rows_bottom_up(file, image: np.ndarray, dtype: np.dtype) -> None:
+    """Write `image`'s rows last to first as `dtype`, NaN as +inf, a block of rows at a time."""
+    rows = image[::-1]
+    block = np.empty((_ROWS_PER_BLOCK,) + rows.shape[1:], dtype)
+    for start in range(0, len(rows), _ROWS_PER_BLOCK):
+        part = block[: len(rows) - start]
+        np.copyto(part, rows[start:start + len(part)], casting="unsafe")
+        np.copyto(part, np.inf, where=np.isnan(part))
+        file.write(part)
