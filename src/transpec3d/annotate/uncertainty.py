@@ -85,7 +85,7 @@ Pixels from the background fill (sensor2's own cloud, no error model) get
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import cv2
 import numpy as np
@@ -984,17 +984,10 @@ def _table_angle_variance(points_gt, slope, rig, table_angle_deg, sigma_deg) -> 
 
 
 @dataclass(frozen=True)
-class _Chains:
-    """The nominal rig's chain and raw cameras, then each sample's, stacked (C chains).
+class _Cameras:
+    """Raw stereo cameras stacked (C of them): ``K1``, ``K2`` (C, 3, 3), ``D1``, ``D2``
+    (C, 14: OpenCV's coefficients, zeros appended), ``R`` (C, 3, 3), ``T`` (C, 3)."""
 
-    ``rotation`` (C, 3, 3) and ``translation`` (C, 3) carry the gt frame into the raw left
-    camera s at the scene's table angle; ``K1``, ``K2`` (C, 3, 3), ``D1``, ``D2`` (C, 14:
-    OpenCV's coefficients, zeros appended), ``R`` (C, 3, 3) and ``T`` (C, 3) are the raw
-    stereo cameras.
-    """
-
-    rotation: np.ndarray
-    translation: np.ndarray
     K1: np.ndarray
     D1: np.ndarray
     K2: np.ndarray
@@ -1002,32 +995,77 @@ class _Chains:
     R: np.ndarray
     T: np.ndarray
 
+    @classmethod
+    def of(cls, raw_cameras) -> _Cameras:
+        """The stack of ``(K1, D1, K2, D2, R, T)`` tuples."""
+        raw_cameras = list(raw_cameras)
+
+        def stacked(index, shape):
+            return np.array([np.asarray(cameras[index], float).reshape(shape)
+                             for cameras in raw_cameras])
+
+        def distortions(index):
+            padded = np.zeros((len(raw_cameras), _DISTORTION_COEFFICIENTS))
+            for row, cameras in zip(padded, raw_cameras, strict=True):
+                coefficients = np.ravel(cameras[index])
+                row[:len(coefficients)] = coefficients
+            return padded
+
+        return cls(stacked(0, (3, 3)), distortions(1), stacked(2, (3, 3)), distortions(3),
+                   stacked(4, (3, 3)), stacked(5, 3))
+
+    def __add__(self, other: _Cameras) -> _Cameras:
+        """These cameras, then `other`'s."""
+        return _Cameras(*(np.concatenate([getattr(self, name), getattr(other, name)])
+                          for name in ("K1", "D1", "K2", "D2", "R", "T")))
+
+
+@dataclass(frozen=True)
+class _SampleStacks:
+    """What of the samples does not depend on the scene, stacked (S samples): their raw
+    cameras, axes (points and directions (S, 3), wcs), ``T_wcs_to_s`` and ``T_gt_to_wcs``
+    (S, 4, 4)."""
+
+    cameras: _Cameras
+    axis_points: np.ndarray
+    axis_directions: np.ndarray
+    T_wcs_to_s: np.ndarray
+    T_gt_to_wcs: np.ndarray
+
+
+@lru_cache(maxsize=2)
+def _stacked_samples(samples: tuple) -> _SampleStacks:
+    """The :class:`_SampleStacks` of a rig's samples, made once for all its scenes."""
+    return _SampleStacks(_Cameras.of(sample.sensor2_raw for sample in samples),
+                         np.array([sample.axis.point for sample in samples], float),
+                         np.array([sample.axis.direction for sample in samples], float),
+                         np.array([sample.T_wcs_to_s for sample in samples], float),
+                         np.array([sample.T_gt_to_wcs for sample in samples], float))
+
+
+@dataclass(frozen=True)
+class _Chains:
+    """The nominal rig's chain and raw cameras, then each sample's (C chains):
+    ``rotation`` (C, 3, 3) and ``translation`` (C, 3) carry the gt frame into the raw left
+    camera s at the scene's table angle."""
+
+    rotation: np.ndarray
+    translation: np.ndarray
+    cameras: _Cameras
+
 
 def _calibration_chains(rig, table_angle_deg, samples) -> _Chains:
     """The :class:`_Chains` of the nominal rig and of each sample, at the table angle."""
     calib = rig.sensor2
     nominal = rig.at_table_angle(table_angle_deg).T_gt_to_s
-    motions = _table_motions(np.array([sample.axis.point for sample in samples], float),
-                             np.array([sample.axis.direction for sample in samples], float),
-                             table_angle_deg)
+    stacks = _stacked_samples(tuple(samples))
+    motions = _table_motions(stacks.axis_points, stacks.axis_directions, table_angle_deg)
     # T_gt_to_s(α) = T_wcs_to_s · M(α) · T_gt_to_wcs, as RigSample.T_gt_to_s
-    chained = (np.array([sample.T_wcs_to_s for sample in samples], float) @ motions
-               @ np.array([sample.T_gt_to_wcs for sample in samples]))
-    T_gt_to_s = np.concatenate([np.asarray(nominal, float)[None], chained])
-    raw = [(calib.K1, calib.D1, calib.K2, calib.D2, calib.R, calib.T),
-           *(sample.sensor2_raw for sample in samples)]
-
-    def stacked(index, shape):
-        return np.array([np.asarray(cameras[index], float).reshape(shape) for cameras in raw])
-
-    def distortions(index):
-        return np.array([np.pad(np.asarray(cameras[index], float).ravel(),
-                                (0, _DISTORTION_COEFFICIENTS - np.size(cameras[index])))
-                         for cameras in raw])
-
-    return _Chains(T_gt_to_s[:, :3, :3], T_gt_to_s[:, :3, 3], stacked(0, (3, 3)),
-                   distortions(1), stacked(2, (3, 3)), distortions(3), stacked(4, (3, 3)),
-                   stacked(5, 3))
+    T_gt_to_s = np.concatenate([np.asarray(nominal, float)[None],
+                                stacks.T_wcs_to_s @ motions @ stacks.T_gt_to_wcs])
+    nominal_cameras = _Cameras.of([(calib.K1, calib.D1, calib.K2, calib.D2, calib.R,
+                                    calib.T)])
+    return _Chains(T_gt_to_s[:, :3, :3], T_gt_to_s[:, :3, 3], nominal_cameras + stacks.cameras)
 
 
 def _table_motions(axis_points, axis_directions, angle_deg) -> np.ndarray:
@@ -1060,10 +1098,11 @@ def _seen_through(chains: _Chains, points_gt, calib) -> np.ndarray:
     """``(x, y, d)`` (3, C, M) of the points (M, 3, gt frame) seen through each chain's
     transform and raw cameras, in the nominal rectified images (one rectification per
     camera for all chains: the nominal one is the same for all)."""
+    cameras = chains.cameras
     points_s = points_gt @ chains.rotation.transpose(0, 2, 1) + chains.translation[:, None]
-    raw_left = _distorted_pixels(points_s, chains.K1, chains.D1)
-    raw_right = _distorted_pixels(points_s @ chains.R.transpose(0, 2, 1) + chains.T[:, None],
-                                  chains.K2, chains.D2)
+    raw_left = _distorted_pixels(points_s, cameras.K1, cameras.D1)
+    raw_right = _distorted_pixels(points_s @ cameras.R.transpose(0, 2, 1) + cameras.T[:, None],
+                                  cameras.K2, cameras.D2)
     left = _rectified(raw_left, calib.K1, calib.D1, calib.R1, calib.P1).reshape(
         raw_left.shape)
     right = _rectified(raw_right, calib.K2, calib.D2, calib.R2, calib.P2).reshape(
