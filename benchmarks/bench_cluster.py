@@ -15,14 +15,16 @@ that a change in the machine's load hits all alike:
 - the local pool of 2 workers;
 - ``dask-local:2`` and ``dask-local:1`` (a ``distributed.LocalCluster`` of 2 or 1 worker
   processes, its start-up and shut-down included: what a user of the option waits for);
-- ``tcp://`` to a cluster of 2 and to one of 1 worker process, started once beforehand (as a
-  running ``dask scheduler`` with its workers is, set up as ``dask-local``): the tasks on
-  Dask alone;
+- ``tcp://`` to a cluster of 2 and to one of 1 worker process, started before the way
+  (untimed) with its workers' kernels loaded (as a running ``dask scheduler`` with its
+  workers has them after its first work; set up as ``dask-local``) and closed after it, so
+  that no idle cluster ticks beside the other ways: the tasks on Dask alone;
 - one worker in this process (``--workers 1``), its kernels on every core as by default, and
   the same with its kernels on one thread.
 
 Each way is timed in wall-clock seconds and in CPU seconds (user + system of this process
-and of every process below it, polled: the workers, the fork server, the cluster), and the
+and of every process below it, polled: the workers, the fork server, the cluster; and of
+this process alone: the client, with a LocalCluster's scheduler and nannies), and the
 load average is read before each run. Prints the medians, the ratios Dask / pool (target
 <= 1.10), the speed-ups from 1 to 2 workers (target >= 1.7) and checks that the Dask data
 sets are byte for byte the pool's.
@@ -67,7 +69,7 @@ import psutil  # a dependency of Dask's distributed
 import transpec3d.pipeline._one_blas_thread  # noqa: F401, I001
 from transpec3d.dataset.layout import sha256_file
 from transpec3d.pipeline import _dask
-from transpec3d.pipeline.annotate import annotate_capture
+from transpec3d.pipeline.annotate import annotate_capture, compile_kernels
 
 from _captures import OUT, ensure_capture
 from bench_paper_scale import SOURCE_LIGHTINGS, SOURCE_SCENES, ensure_copied_capture
@@ -75,6 +77,8 @@ from bench_paper_scale import SOURCE_LIGHTINGS, SOURCE_SCENES, ensure_copied_cap
 TARGETS = {"dask_over_pool": 1.10, "speed_up_1_to_2": 1.7}
 #: Seconds between two polls of the processes' CPU times (a worker's last ones are lost).
 POLL_S = 0.1
+#: Seconds between two listings of the processes below this one.
+DISCOVER_S = 1.0
 
 
 def tree(root: Path) -> dict:
@@ -103,26 +107,27 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     capture = ensure_bench_capture(args.scenes, args.lightings, args.scale)
     rig = capture / "truth" / "rig.yaml"
-    with running_cluster(2) as (address, startup), running_cluster(1) as (address_1, startup_1):
-        timings = time_ways(capture, rig, args.runs, {
-            "pool of 2": {"workers": 2}, "dask-local:2": {"scheduler": "dask-local:2"},
-            "tcp, running": {"scheduler": address}, "tcp, running 1": {"scheduler": address_1},
-            "1 worker": {"workers": 1}, "1 worker, 1 thread": {"workers": 1, "one_thread": True},
-            "dask-local:1": {"scheduler": "dask-local:1"}})
+    timings, startups = time_ways(capture, rig, args.runs, {
+        "pool of 2": {"workers": 2}, "dask-local:2": {"scheduler": "dask-local:2"},
+        "tcp, running": {"running": 2}, "tcp, running 1": {"running": 1},
+        "1 worker": {"workers": 1}, "1 worker, 1 thread": {"workers": 1, "one_thread": True},
+        "dask-local:1": {"scheduler": "dask-local:1"}})
     pool_tree = tree(OUT / "cluster_dataset_pool_of_2")
     identical = all(pool_tree == tree(OUT / f"cluster_dataset_{name}")
                     for name in ("dask_local_2", "tcp_running", "tcp_running_1",
                                  "1_worker_1_thread", "dask_local_1"))
     wall = {way: statistics.median(t["wall"] for t in runs) for way, runs in timings.items()}
     cpu = {way: statistics.median(t["cpu"] for t in runs) for way, runs in timings.items()}
+    own = {way: statistics.median(t["own"] for t in runs) for way, runs in timings.items()}
     loads = [t["load"] for runs in timings.values() for t in runs]
     print(f"{args.scenes} scenes x {args.lightings} lightings at scale {args.scale}, "
           f"median of {args.runs} run(s), {os.cpu_count()} cores, load average (1 min) "
           f"{min(loads):.1f}-{max(loads):.1f} before the runs:")
     for way in timings:
-        print(f"  {way:18s} wall {wall[way]:7.2f} s   CPU {cpu[way]:7.2f} s")
-    print(f"  a LocalCluster started in {startup:.2f} s (2 workers), {startup_1:.2f} s (1 worker)"
-          ", once per dask-local run")
+        print(f"  {way:18s} wall {wall[way]:7.2f} s   CPU {cpu[way]:7.2f} s   of which this "
+              f"process {own[way]:5.2f} s")
+    print(f"  a LocalCluster started in {statistics.median(startups[2]):.2f} s (2 workers), "
+          f"{statistics.median(startups[1]):.2f} s (1 worker), once per dask-local run")
     verdicts = {}
     for key, label, slow, fast in (("dask_over_pool", "dask-local:2 / pool", "dask-local:2",
                                     "pool of 2"),
@@ -152,12 +157,15 @@ def main(argv=None) -> int:
 
 @contextlib.contextmanager
 def running_cluster(workers: int):
-    """A LocalCluster of `workers` single-threaded workers, set up as ``dask-local`` is:
+    """A LocalCluster of `workers` single-threaded workers, set up as ``dask-local`` is, its
+    workers' kernels loaded as a running cluster's are after its first work:
     ``(its address, seconds it took to start)``."""
     start = time.perf_counter()
     with _dask.local_cluster(workers, preload="transpec3d.pipeline.annotate") as client:
         client.wait_for_workers(workers)
-        yield client.scheduler.address, time.perf_counter() - start
+        startup = time.perf_counter() - start
+        client.run(compile_kernels)
+        yield client.scheduler.address, startup
 
 
 @contextlib.contextmanager
@@ -176,9 +184,17 @@ def kernels_on_one_thread():
         cv2.setNumThreads(cv2_threads)
 
 
-def time_ways(capture: Path, rig: Path, runs: int, ways: dict) -> dict:
-    """Each way's annotation per run (``{way: [{"wall", "cpu", "load"}, ...]}``), interleaved."""
+def time_ways(capture: Path, rig: Path, runs: int, ways: dict) -> tuple[dict, dict]:
+    """Each way's annotation per run, interleaved: ``({way: [{"wall", "cpu", "own",
+    "load"}, ...]}, {workers: [start-up seconds of each running cluster]})``.
+
+    A way with ``"running": N`` annotates over ``tcp://`` on a cluster of N workers started
+    before it (untimed) and closed after it, so that no idle cluster (its scheduler's and
+    workers' ticks, heartbeats and monitors: 0.03 CPU-s a second for the two of the earlier
+    benchmark) runs beside the other ways.
+    """
     timings = {way: [] for way in ways}
+    startups: dict = {}
     for _ in range(runs):
         for way, options in ways.items():
             dataset = OUT / f"cluster_dataset_{re.sub('[^a-z0-9]+', '_', way)}"
@@ -187,55 +203,82 @@ def time_ways(capture: Path, rig: Path, runs: int, ways: dict) -> dict:
             options = dict(options)
             threads = (kernels_on_one_thread() if options.pop("one_thread", False)
                        else contextlib.nullcontext())
-            load = os.getloadavg()[0]
-            with cpu_seconds() as cpu, threads:
-                start = time.perf_counter()
-                annotate_capture(capture, rig, dataset, **options)
-                wall = time.perf_counter() - start
-            timings[way].append({"wall": wall, "cpu": cpu(), "load": load})
-            print(f"  {way:18s} wall {wall:7.2f} s   CPU {cpu():7.2f} s   load {load:.1f}",
-                  flush=True)
-    return timings
+            running = options.pop("running", None)
+            with (running_cluster(running) if running else contextlib.nullcontext((None, 0))
+                  ) as (address, startup):
+                if running:
+                    options["scheduler"] = address
+                    startups.setdefault(running, []).append(startup)
+                load = os.getloadavg()[0]
+                with cpu_seconds() as cpu, threads:
+                    start = time.perf_counter()
+                    annotate_capture(capture, rig, dataset, **options)
+                    wall = time.perf_counter() - start
+            timings[way].append({"wall": wall, "cpu": cpu["all"], "own": cpu["own"],
+                                 "load": load})
+            print(f"  {way:18s} wall {wall:7.2f} s   CPU {cpu['all']:7.2f} s   this process "
+                  f"{cpu['own']:5.2f} s   load {load:.1f}", flush=True)
+    return timings, startups
 
 
 @contextlib.contextmanager
 def cpu_seconds():
-    """Yield a function giving the CPU seconds (user + system) that this process and the
-    processes below it (those alive before included) spent inside the block, less what the
-    polls cost (listing the children reads every process's /proc entry: about 5 ms a poll
-    on the shared machine, 5 % of a core, which would count a slow run's wall time again)."""
+    """Yield a dict that gets, when the block ends, the CPU seconds (user + system) spent
+    inside it: ``"all"`` by this process and the processes below it (those alive before
+    included), ``"own"`` by this process alone (the client, and a LocalCluster's scheduler
+    and nannies, which run in it), both less what the polls cost.
+
+    The processes below are listed every :data:`DISCOVER_S` (listing them reads every
+    process's /proc entry: about 3 ms on the shared machine) and their times read every
+    :data:`POLL_S` (0.2 ms): polled at once every 0.1 s, the polls took 3-5 % of a core,
+    which a run of two workers on two cores loses and a run of one does not.
+    """
     me = psutil.Process()
+    below: dict = {}
     seen: dict = {}
     polling = [0.0]
 
-    def poll() -> None:
+    def poll(discover: bool) -> None:
         start = time.thread_time()
-        for process in [me, *me.children(recursive=True)]:
+        if discover:
+            with contextlib.suppress(psutil.Error):
+                for process in me.children(recursive=True):
+                    with contextlib.suppress(psutil.Error):
+                        below.setdefault((process.pid, process.create_time()), process)
+        for key, process in below.items():
             with contextlib.suppress(psutil.Error):
                 times = process.cpu_times()
-                seen[process.pid, process.create_time()] = times.user + times.system
+                seen[key] = times.user + times.system
         polling[0] += time.thread_time() - start
 
-    poll()
-    before = dict(seen)
+    def own() -> float:
+        times = me.cpu_times()
+        return times.user + times.system
+
+    poll(True)
+    before, own_before = dict(seen), own()
     polling[0] = 0.0
     stop = threading.Event()
 
     def keep_polling() -> None:
+        last = time.monotonic()
         while not stop.wait(POLL_S):
-            poll()
+            discover = time.monotonic() - last >= DISCOVER_S
+            last = time.monotonic() if discover else last
+            poll(discover)
 
     poller = threading.Thread(target=keep_polling, daemon=True)
     poller.start()
-    total = []
+    seconds: dict = {}
     try:
-        yield lambda: total[0]
+        yield seconds
     finally:
         stop.set()
         poller.join()
-        poll()
-        total.append(sum(value - before.get(key, 0.0) for key, value in seen.items())
-                     - polling[0])
+        poll(True)
+        seconds["own"] = own() - own_before - polling[0]
+        seconds["all"] = seconds["own"] + sum(value - before.get(key, 0.0)
+                                              for key, value in seen.items())
 
 
 if __name__ == "__main__":
