@@ -16,6 +16,8 @@ from transpec3d.annotate.uncertainty import (
     _calibration_chains,
     _calibration_variance,
     _distorted_pixels,
+    _sampled_fields,
+    _valid_box,
     cloud_disparity_slope,
     interpolation_point_bounds,
     occlusion_edge_bounds,
@@ -505,3 +507,28 @@ def test_the_samples_projected_at_once_give_the_variance_of_a_loop_over_them():
     expected = np.var(errors, axis=0)
     assert expected.min() > 1e-6  # the samples do move the points
     np.testing.assert_allclose(got, expected, rtol=1e-9)
+
+
+def test_the_sampled_fields_are_bilinear_between_the_valid_nodes():
+    """A linear field is exact wherever a pixel's four nodes (every 8th pixel) are valid,
+    and at the pixels without a valid node around them, which are evaluated themselves."""
+    valid = np.zeros((48, 64), bool)
+    valid[5:41, 3:51] = True
+    valid[44, 60] = True  # alone: no valid node around it
+
+    def linear(rows, columns):
+        return np.stack([2.0 + 0.5 * rows - 0.25 * columns, 1.0 + 0.1 * columns])
+
+    box = _valid_box(valid)
+    fields = _sampled_fields(valid, box, linear, 8)
+    rows, columns = np.mgrid[box]
+    expected = np.where(valid[box], linear(rows, columns), 0.0)
+    node_rows, node_columns = np.arange(0, 48, 8), np.arange(0, 64, 8)
+    inside = ((rows >= 8) & (rows <= node_rows[-1]) & (columns >= 8)
+              & (columns <= node_columns[-1]) & valid[box])
+    # cells whose four corners are valid: node rows 8 ... 40, node columns 8 ... 48
+    inside &= (rows <= 40) & (columns <= 48)
+    np.testing.assert_allclose(fields[:, inside], expected[:, inside], rtol=1e-12)
+    lonely = (rows == 44) & (columns == 60)
+    np.testing.assert_allclose(fields[:, lonely], expected[:, lonely], rtol=1e-12)
+    assert np.all(fields[:, ~valid[box]] == 0.0)

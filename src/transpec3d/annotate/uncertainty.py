@@ -880,20 +880,13 @@ def _sampled_fields(valid, box, evaluate, stride):
     node_rows, node_columns = _nodes(height, stride), _nodes(width, stride)
     grid_rows, grid_columns = np.meshgrid(node_rows, node_columns, indexing="ij")
     node_valid = valid[grid_rows, grid_columns]
-    # The weights are separable: computed per row and per column of the valid pixels' box.
+    # Separable: each box row's weights on the node rows (two of them) times each box
+    # column's on the node columns, the sums over the valid nodes as matrix products.
     rows, columns = np.arange(height)[box[0]], np.arange(width)[box[1]]
     first_row, first_column = int(rows[0]), int(columns[0])
-    top = np.minimum(np.searchsorted(node_rows, rows, side="right") - 1, len(node_rows) - 2)
-    left = np.minimum(np.searchsorted(node_columns, columns, side="right") - 1,
-                      len(node_columns) - 2)
-    fy = ((rows - node_rows[top]) / (node_rows[top + 1] - node_rows[top]))[:, None]
-    fx = ((columns - node_columns[left]) / (node_columns[left + 1] - node_columns[left]))
-    corners, weights = [], np.zeros((len(rows), len(columns)))
-    for dy, wy in ((0, 1 - fy), (1, fy)):
-        for dx, wx in ((0, 1 - fx), (1, fx)):
-            weight = wy * wx * node_valid[top + dy][:, left + dx]
-            corners.append((top + dy, left + dx, weight))
-            weights += weight
+    row_weights = _linear_weights(rows, node_rows)
+    column_weights = _linear_weights(columns, node_columns).T
+    weights = row_weights @ node_valid @ column_weights
     box_valid = valid[box]
     lonely_rows, lonely_columns = np.nonzero(box_valid & (weights <= 1e-12))
     # the nodes and the pixels without a node around them in one evaluation
@@ -903,14 +896,24 @@ def _sampled_fields(valid, box, evaluate, stride):
                                       lonely_columns + first_column]))
     nodes = np.zeros((len(values), *grid_rows.shape))
     nodes[:, node_valid] = values[:, :node_count]
-    weighted = np.zeros((len(nodes), len(rows), len(columns)))
-    for corner_rows, corner_columns, weight in corners:
-        weighted += weight * nodes[:, corner_rows][:, :, corner_columns]
-    fields = np.zeros((len(nodes), len(rows), len(columns)))
+    weighted = row_weights @ nodes @ column_weights
+    fields = np.zeros(weighted.shape)
     with np.errstate(invalid="ignore", divide="ignore"):  # where no node weighs: not used
         np.divide(weighted, weights, out=fields, where=box_valid & (weights > 1e-12))
     fields[:, lonely_rows, lonely_columns] = values[:, node_count:]
     return fields
+
+
+def _linear_weights(positions, nodes) -> np.ndarray:
+    """Linear interpolation's weights (P, N) of `positions` (P,) between the two of the
+    ascending `nodes` (N >= 2) around each (the last two beyond them)."""
+    cell = np.minimum(np.searchsorted(nodes, positions, side="right") - 1, len(nodes) - 2)
+    fraction = (positions - nodes[cell]) / (nodes[cell + 1] - nodes[cell])
+    weights = np.zeros((len(positions), len(nodes)))
+    every = np.arange(len(positions))
+    weights[every, cell] = 1.0 - fraction
+    weights[every, cell + 1] = fraction
+    return weights
 
 
 def _extent(mask):
