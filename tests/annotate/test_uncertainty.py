@@ -290,6 +290,13 @@ def test_the_interpolation_bound_is_an_eighth_of_the_second_difference():
         np.median(interpolation_point_bounds(noisy, index, np.zeros(len(index))))
 
 
+def test_the_material_maps_of_an_empty_box_are_empty():
+    # a scene without ground truth has an empty box of valid pixels
+    model = UncertaintyModel(0.03, "default", materials={TRANSLUCENT: Sensor1Material(2.0, 0.03)})
+    factor, bias = model.material_maps(np.zeros((0, 0), np.uint8), (0, 0))
+    assert factor.shape == bias.shape == (0, 0)
+
+
 def test_curvature_under_sensor1s_noise_is_read_over_two_raster_steps():
     # Δ² = 0.02 px per raster step², below the one-step difference's noise √6 σ = 0.024 px
     # (which left the bound at 0), 4x that over two steps

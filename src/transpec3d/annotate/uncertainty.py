@@ -242,6 +242,8 @@ class UncertaintyModel:
             factor[code], bias[code] = figures.noise_factor, figures.bias_sigma_mm
         # cv2.LUT: the same lookup as indexing, several times faster on an image
         codes = np.ascontiguousarray(materials0, dtype=np.uint8)
+        if codes.size == 0:  # cv2.LUT gives None for an empty image (a scene without GT)
+            return factor[codes], bias[codes]
         return cv2.LUT(codes, factor), cv2.LUT(codes, bias)
 
 
