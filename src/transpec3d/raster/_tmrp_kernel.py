@@ -126,15 +126,17 @@ def raster_bounds(raster_index):
 
 @njit(cache=True, fastmath={"nnan"}, nogil=True)
 def place_on_raster(raster_index, low_x, low_y, first_point, end_point, positions, grid,
-                    row_low, row_high):
+                    run_low, run_high):
     """Write the index of each point of ``[first_point, end_point)`` into `grid`.
 
     `grid` is pre-filled with -1 and indexed relative to ``(low_x, low_y)``. Also narrows
-    `row_low` and `row_high` (per grid row, pre-filled with inf / -inf) to the image y
-    range of those points in each raster row. Threads can place disjoint point ranges at
-    once, each with its own `row_low` and `row_high`; a raster index used in two ranges may
-    then be missed as a duplicate (both threads see the cell free), which the caller
-    detects by counting the cells taken.
+    `run_low` and `run_high` ((RH, R), pre-filled with inf / -inf) to the image y range of
+    those points in each run of columns of each raster row: run k holds columns
+    ``k * w .. (k + 1) * w`` (the next run's first one too, so that it holds every corner
+    of cells ``k * w .. (k + 1) * w - 1``), ``w`` a power of two (:func:`_run_shift`).
+    Threads can place disjoint point ranges at once, each with its own `run_low` and
+    `run_high`; a raster index used in two ranges may then be missed as a duplicate (both
+    threads see the cell free), which the caller detects by counting the cells taken.
 
     Returns
     -------
@@ -145,30 +147,47 @@ def place_on_raster(raster_index, low_x, low_y, first_point, end_point, position
     """
     duplicates = 0
     first_duplicate = -1
-    # The y range of the current raster row is kept in registers until the row changes:
-    # clouds usually list their points row by row.
-    current_row = raster_index[first_point, 1] - low_y if first_point < end_point else 0
+    shift = _run_shift(grid.shape[1], run_low.shape[1])
+    # The y range of the current run is kept in registers until the run changes: clouds
+    # usually list their points row by row.
+    current_row = current_run = 0
     low, high = np.inf, -np.inf
     for i in range(first_point, end_point):
         row = raster_index[i, 1] - low_y
         column = raster_index[i, 0] - low_x
-        if row != current_row:
+        run = column >> shift
+        if row != current_row or run != current_run:
             if low <= high:
-                row_low[current_row] = min(row_low[current_row], low)
-                row_high[current_row] = max(row_high[current_row], high)
-            current_row, low, high = row, np.inf, -np.inf
+                run_low[current_row, current_run] = min(run_low[current_row, current_run], low)
+                run_high[current_row, current_run] = max(run_high[current_row, current_run],
+                                                         high)
+            current_row, current_run, low, high = row, run, np.inf, -np.inf
         if grid[row, column] >= 0:
             if duplicates == 0:
                 first_duplicate = i
             duplicates += 1
         else:
             grid[row, column] = i
-            low = min(low, positions[i, 1])
-            high = max(high, positions[i, 1])
+            y = positions[i, 1]
+            low = min(low, y)
+            high = max(high, y)
+            if run > 0 and column == run << shift:
+                run_low[row, run - 1] = min(run_low[row, run - 1], y)
+                run_high[row, run - 1] = max(run_high[row, run - 1], y)
     if low <= high:
-        row_low[current_row] = min(row_low[current_row], low)
-        row_high[current_row] = max(row_high[current_row], high)
+        run_low[current_row, current_run] = min(run_low[current_row, current_run], low)
+        run_high[current_row, current_run] = max(run_high[current_row, current_run], high)
     return duplicates, first_duplicate
+
+
+@njit(cache=True, inline="always")
+def _run_shift(columns, runs):
+    """log2 of the width of the runs of :func:`place_on_raster`: the smallest power of two
+    that splits `columns` raster columns into `runs` runs."""
+    shift = 0
+    while runs << shift < columns:
+        shift += 1
+    return shift
 
 
 @njit(cache=True, nogil=True)
@@ -347,8 +366,9 @@ def _rasterise_band(
         Image positions ``(x, y)`` of the points.
     v : ndarray (N,) float64
         Values of the points.
-    cell_row_low, cell_row_high : ndarray (RH-1,) float64
-        Image y extent of each row of cells, to skip rows far from the band.
+    cell_row_low, cell_row_high : ndarray (RH-1, R) float64
+        Image y extent of each run of cells of each row of cells (the runs of
+        :func:`place_on_raster`), to skip the cells far from the band.
     height, width : int
         Image size.
     band_top, band_bottom : int
@@ -412,11 +432,20 @@ def _rasterise_band(
     logging = filtering or channels is not None
     drop_triangles = kept_triangles.shape[0] > 0
     cells_per_row = grid.shape[1] - 1
+    shift = _run_shift(grid.shape[1], cell_row_low.shape[1])
     for cy in range(grid.shape[0] - 1):
-        # Its triangles cover rows floor(low) .. ceil(high); inf / -inf: an empty row.
-        if cell_row_high[cy] <= band_top - 1 or cell_row_low[cy] >= band_bottom:
-            continue
-        for cx in range(grid.shape[1] - 1):
+        # The cells from the first to the last run that reaches the band: a run's triangles
+        # cover rows floor(low) .. ceil(high); inf / -inf: an empty run.
+        first_cx, end_cx = cells_per_row, 0
+        for run in range(cell_row_low.shape[1]):
+            if cell_row_high[cy, run] > band_top - 1 and cell_row_low[cy, run] < band_bottom:
+                first_cx = min(first_cx, run << shift)
+                end_cx = min(cells_per_row, (run + 1) << shift)
+        for cx in range(end_cx):
+            # (Not a range from first_cx: it would cost every index below a test for
+            # negative values.)
+            if cx < first_cx:
+                continue
             cell = cy * cells_per_row + cx
             index_tl, index_tr = grid[cy, cx], grid[cy, cx + 1]
             index_bl, index_br = grid[cy + 1, cx], grid[cy + 1, cx + 1]
