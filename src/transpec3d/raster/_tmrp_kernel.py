@@ -105,6 +105,13 @@ def _vector(builder, vector_type, lanes):
     return vector
 
 
+def _shuffled(builder, vector, lanes):
+    """The LLVM vector of the lanes `lanes` (indices) of `vector`: one shuffle, where a
+    vector built from the same scalars in another order costs the compiler a move per lane."""
+    mask = ir.Constant(ir.VectorType(ir.IntType(32), len(lanes)), list(lanes))
+    return builder.shuffle_vector(vector, vector, mask)
+
+
 def _lanes(builder, vector):
     """The scalar values of an LLVM vector, as a list."""
     return [builder.extract_element(vector, ir.Constant(ir.IntType(32), index))
@@ -819,16 +826,18 @@ def _cell_edges(typingctx, px, py, x0, y0, x1, y1, x2, y2, x3, y3):
         px, py, x0, y0, x1, y1, x2, y2, x3, y3 = args
         xs, ys = (x0, x1, x2, x3), (y0, y1, y2, y3)
 
+        x_slots, y_slots = _vector(builder, _QUAD, xs), _vector(builder, _QUAD, ys)
+
         def quad(lanes):
             return _vector(builder, _QUAD, lanes)
 
         def edge_signs(a_slots, b_slots):
-            bx = quad([xs[k] for k in b_slots])
-            by = quad([ys[k] for k in b_slots])
+            bx = _shuffled(builder, x_slots, b_slots)
+            by = _shuffled(builder, y_slots, b_slots)
             return builder.fsub(
                 builder.fmul(builder.fsub(quad([px] * 4), bx),
-                             builder.fsub(quad([ys[k] for k in a_slots]), by)),
-                builder.fmul(builder.fsub(quad([xs[k] for k in a_slots]), bx),
+                             builder.fsub(_shuffled(builder, y_slots, a_slots), by)),
+                builder.fmul(builder.fsub(_shuffled(builder, x_slots, a_slots), bx),
                              builder.fsub(quad([py] * 4), by)))
 
         f = edge_signs((0, 1, 2, 3), (1, 2, 3, 0))
@@ -902,8 +911,7 @@ def _diagonal_pair(typingctx, f0, f1, f2, f3, g0, g1, g2, g3, orientation, v0, v
         g = _vector(builder, _QUAD, (g0, g1, g2, g3))
 
         def lanes_of(vector, lane_a, lane_b):
-            return builder.shuffle_vector(vector, vector, ir.Constant(
-                ir.VectorType(ir.IntType(32), 2), [lane_a, lane_b]))
+            return _shuffled(builder, vector, (lane_a, lane_b))
 
         turn = _vector(builder, _QUAD, [orientation] * 4)
         oriented_f, oriented_g = builder.fmul(f, turn), builder.fmul(g, turn)
@@ -997,9 +1005,10 @@ def _row_span(typingctx, py, x0, y0, x1, y1, x2, y2, x3, y3, orientation):
         def quad(lanes):
             return _vector(builder, _QUAD, lanes)
 
-        ax, ay = quad([xs[k] for k in starts]), quad([ys[k] for k in starts])
-        dx = builder.fsub(quad([xs[k] for k in ends]), ax)
-        dy = builder.fsub(quad([ys[k] for k in ends]), ay)
+        x_slots, y_slots = quad(xs), quad(ys)
+        ax, ay = _shuffled(builder, x_slots, starts), _shuffled(builder, y_slots, starts)
+        dx = builder.fsub(_shuffled(builder, x_slots, ends), ax)
+        dy = builder.fsub(_shuffled(builder, y_slots, ends), ay)
         crossing = builder.fadd(ax, builder.fmul(builder.fdiv(dx, dy),
                                                  builder.fsub(quad([py] * 4), ay)))
         absolute = cgutils.get_or_insert_function(
