@@ -351,7 +351,7 @@ def test_project_on_a_really_full_disk(cloud, tmp_path, capsys):
     with tiny_tmpfs(tmp_path / "small", "16k") as small:
         assert main(["project", str(cloud), "-W", "400", "-H", "400", "--method", "simple",
                      "-o", str(small / "img.pfm")]) == 2
-        one_error_line(capsys, str(small), "is the disk full?")
+        one_error_line(capsys, str(small), "no space left on device")
         assert list(small.iterdir()) == []
 
 
@@ -361,7 +361,7 @@ def test_annotate_on_a_really_full_disk(capture, tmp_path, capsys):
     with tiny_tmpfs(tmp_path / "small") as small:
         assert main(["annotate", str(root), "--rig", str(rig), "-o", str(small / "set"),
                      "--workers", "1"]) == 2
-        one_error_line(capsys, str(small / "set"), "cannot write", "disk full")
+        one_error_line(capsys, str(small / "set"), "cannot write", "no space left on device")
         left = [p.relative_to(small).as_posix() for p in small.rglob("*")]
         assert not [name for name in left if ".partial-" in name], left
     assert checksums(root) == before
