@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
 from transpec3d.cli._options import out_option
@@ -26,6 +24,8 @@ def calibrate_command(capture, out, bootstrap, json_mode, quiet):
     \b
     Example: transpec3d calibrate capture -o capture/rig.yaml
     """
+    from pathlib import Path
+
     from transpec3d.pipeline._pool import start_default_pool
 
     start_default_pool("transpec3d.pipeline.calibrate")  # it imports while this process does
