@@ -490,7 +490,7 @@ def test_the_samples_projected_at_once_give_the_variance_of_a_loop_over_them():
         [rng.uniform(-60, 60, 50), rng.uniform(-40, 40, 50), rng.uniform(550, 650, 50)]))
     slope = rng.normal(0, 0.05, (2, 50))
     got = _calibration_variance(points_gt, slope, calib,
-                                _calibration_chains(rig, angle, samples))
+                                _calibration_chains(rig, rig.at_table_angle(angle), samples))
 
     def seen(raw, T_gt_to_s):
         K1, D1, K2, D2, R, T = raw

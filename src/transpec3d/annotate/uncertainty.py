@@ -843,14 +843,15 @@ def _field_variances(disparity0, valid, box, rig, table_angle_deg, model, stride
     if not wanted or not valid[box].any():
         return {source: np.zeros(valid[box].shape) for source in wanted}
     # the same for the nodes and for the pixels without a node around them
-    chains = (_calibration_chains(rig, table_angle_deg, model.samples)
+    pose = rig.at_table_angle(table_angle_deg)
+    chains = (_calibration_chains(rig, pose, model.samples)
               if "calibration" in wanted else None)
 
     def variances_at(rows, columns):
         if len(rows) == 0:
             return np.zeros((len(wanted), 0))
         x, y, d = columns.astype(float), rows.astype(float), disparity0[rows, columns]
-        points_gt = _back_projected(x, y, d, rig, table_angle_deg)
+        points_gt = _back_projected(x, y, d, rig.sensor2, pose)
         slope = _disparity_gradient(disparity0, rows, columns)
         out = []
         if "table_angle" in wanted:
@@ -879,15 +880,16 @@ def _sampled_fields(valid, box, evaluate, stride):
         fields = np.zeros((len(values), height, width))
         fields[:, rows, columns] = values
         return fields[(slice(None), *box)]
-    node_rows, node_columns = _nodes(height, stride), _nodes(width, stride)
-    grid_rows, grid_columns = np.meshgrid(node_rows, node_columns, indexing="ij")
-    node_valid = valid[grid_rows, grid_columns]
     # Separable: each box row's weights on the node rows (two of them) times each box
-    # column's on the node columns, the sums over the valid nodes as matrix products.
+    # column's on the node columns, the sums over the valid nodes as matrix products (over
+    # the nodes around the box: every valid node is among them).
     rows, columns = np.arange(height)[box[0]], np.arange(width)[box[1]]
     first_row, first_column = int(rows[0]), int(columns[0])
-    row_weights = _linear_weights(rows, node_rows)
-    column_weights = _linear_weights(columns, node_columns).T
+    row_weights, node_rows = _linear_weights(rows, _nodes(height, stride))
+    column_weights, node_columns = _linear_weights(columns, _nodes(width, stride))
+    column_weights = column_weights.T
+    grid_rows, grid_columns = np.meshgrid(node_rows, node_columns, indexing="ij")
+    node_valid = valid[grid_rows, grid_columns]
     weights = row_weights @ node_valid @ column_weights
     box_valid = valid[box]
     lonely_rows, lonely_columns = np.nonzero(box_valid & (weights <= 1e-12))
@@ -906,16 +908,18 @@ def _sampled_fields(valid, box, evaluate, stride):
     return fields
 
 
-def _linear_weights(positions, nodes) -> np.ndarray:
-    """Linear interpolation's weights (P, N) of `positions` (P,) between the two of the
-    ascending `nodes` (N >= 2) around each (the last two beyond them)."""
+def _linear_weights(positions, nodes):
+    """Linear interpolation's weights (P, n) of ascending `positions` (P,) between the two
+    of the ascending `nodes` (N >= 2) around each (the last two beyond them), and the n
+    nodes they weigh (those from the first position's cell to the last's)."""
     cell = np.minimum(np.searchsorted(nodes, positions, side="right") - 1, len(nodes) - 2)
     fraction = (positions - nodes[cell]) / (nodes[cell + 1] - nodes[cell])
-    weights = np.zeros((len(positions), len(nodes)))
+    first, end = int(cell[0]), int(cell[-1]) + 2
+    weights = np.zeros((len(positions), end - first))
     every = np.arange(len(positions))
-    weights[every, cell] = 1.0 - fraction
-    weights[every, cell + 1] = fraction
-    return weights
+    weights[every, cell - first] = 1.0 - fraction
+    weights[every, cell + 1 - first] = fraction
+    return weights, nodes[first:end]
 
 
 def _extent(mask):
@@ -959,14 +963,14 @@ def _disparity_gradient(disparity0, rows, columns) -> np.ndarray:
     return gradient
 
 
-def _back_projected(x, y, d, rig: Rig, table_angle_deg: float) -> np.ndarray:
-    """The gt-frame points (M, 3, mm) that pixels ``(x, y)`` of disparity `d` show."""
-    calib = rig.sensor2
+def _back_projected(x, y, d, calib, pose) -> np.ndarray:
+    """The gt-frame points (M, 3, mm) that pixels ``(x, y)`` of disparity `d` show (sensor2
+    `calib`, the scene's :class:`~transpec3d.rig.chain.TablePose`)."""
     P1 = np.asarray(calib.P1, dtype=float)
     depth = calib.focal * calib.baseline / (d + calib.doffs)
     points = np.column_stack([(x - P1[0, 2]) * depth / P1[0, 0],
                               (y - P1[1, 2]) * depth / P1[1, 1], depth])
-    return apply_transform(rig.at_table_angle(table_angle_deg).T_s_rect_to_gt, points)
+    return apply_transform(pose.T_s_rect_to_gt, points)
 
 
 def _fixed_pixel_errors(seen, reference, slope) -> np.ndarray:
@@ -1059,12 +1063,13 @@ class _Chains:
     cameras: _Cameras
 
 
-def _calibration_chains(rig, table_angle_deg, samples) -> _Chains:
-    """The :class:`_Chains` of the nominal rig and of each sample, at the table angle."""
+def _calibration_chains(rig, pose, samples) -> _Chains:
+    """The :class:`_Chains` of the nominal rig and of each sample, at the table angle of
+    `pose` (the nominal rig's :class:`~transpec3d.rig.chain.TablePose`)."""
     calib = rig.sensor2
-    nominal = rig.at_table_angle(table_angle_deg).T_gt_to_s
+    nominal = pose.T_gt_to_s
     stacks = _stacked_samples(tuple(samples))
-    motions = _table_motions(stacks.axis_points, stacks.axis_directions, table_angle_deg)
+    motions = _table_motions(stacks.axis_points, stacks.axis_directions, pose.angle_deg)
     # T_gt_to_s(α) = T_wcs_to_s · M(α) · T_gt_to_wcs, as RigSample.T_gt_to_s
     T_gt_to_s = np.concatenate([np.asarray(nominal, float)[None],
                                 stacks.T_wcs_to_s @ motions @ stacks.T_gt_to_wcs])
