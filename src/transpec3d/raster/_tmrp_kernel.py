@@ -87,6 +87,8 @@ _BOX_MARGIN = 1e-6
 # Sides of a cell flatter than this (px of y) do not narrow its pixel rows: where they
 # cross a row is ill-conditioned.
 _FLAT_SIDE = 1e-3
+# Pixels (a cache line of their counts) that _finish_band tests at once for lazy pairs only.
+_FINISH_BLOCK = 16
 # The raster lines of the auto discontinuity rule: rows, columns, diagonals, antidiagonals.
 _LINE_STEP_Y = (0, 1, 1, 1)
 _LINE_STEP_X = (1, 0, 1, -1)
@@ -1080,27 +1082,44 @@ def _finish_band(raster_filter, acc, count, span, log_head, log_value, log_weigh
     for pixel in range(count.shape[0]):
         image[pixel] = acc[SUM_WEIGHTED_VALUE, pixel] / acc[SUM_WEIGHT, pixel]
     wants_counts = counts.shape[0] > 0
-    for pixel in range(count.shape[0]):
-        n = count[pixel]
-        count[pixel] = 0
-        if n < 0:
-            if wants_counts:
-                counts[pixel] = 2
-            continue
-        if filtering and n > 1:
-            ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
-            if _is_conflict(ref_rx, ref_ry, span[pixel, LOW_RX], span[pixel, HIGH_RX],
-                            span[pixel, LOW_RY], span[pixel, HIGH_RY]):
-                value, kept = _chain_average(n, log_head[pixel], log_value, log_weight,
-                                             log_raster, log_next, True, ref_rx, ref_ry)
+    pixels = count.shape[0]
+    for block in range(0, pixels, _FINISH_BLOCK):
+        end = min(pixels, block + _FINISH_BLOCK)
+        if end - block == _FINISH_BLOCK:
+            # Most blocks hold only lazy pairs, which the loop above finished: their counts
+            # (all negative, so is their bitwise and) are only cleared. Fixed trip counts,
+            # so that the compiler turns each loop into a few vector operations.
+            lazy = -1
+            for k in range(_FINISH_BLOCK):
+                lazy &= count[block + k]
+            if lazy < 0:
+                for k in range(_FINISH_BLOCK):
+                    count[block + k] = 0
                 if wants_counts:
-                    counts[pixel] = kept
-                image[pixel] = value
+                    for k in range(_FINISH_BLOCK):
+                        counts[block + k] = 2
                 continue
-        if wants_counts:
-            counts[pixel] = n
-        image[pixel] = pixel_average(n, acc[FIRST_VALUE, pixel], acc[SUM_WEIGHT, pixel],
-                                     acc[SUM_WEIGHTED_VALUE, pixel])
+        for pixel in range(block, end):
+            n = count[pixel]
+            count[pixel] = 0
+            if n < 0:
+                if wants_counts:
+                    counts[pixel] = 2
+                continue
+            if filtering and n > 1:
+                ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
+                if _is_conflict(ref_rx, ref_ry, span[pixel, LOW_RX], span[pixel, HIGH_RX],
+                                span[pixel, LOW_RY], span[pixel, HIGH_RY]):
+                    value, kept = _chain_average(n, log_head[pixel], log_value, log_weight,
+                                                 log_raster, log_next, True, ref_rx, ref_ry)
+                    if wants_counts:
+                        counts[pixel] = kept
+                    image[pixel] = value
+                    continue
+            if wants_counts:
+                counts[pixel] = n
+            image[pixel] = pixel_average(n, acc[FIRST_VALUE, pixel], acc[SUM_WEIGHT, pixel],
+                                         acc[SUM_WEIGHTED_VALUE, pixel])
 
 
 @njit(cache=True, inline="always")
