@@ -8,8 +8,8 @@ Two layouts:
   written by ply2image lack it, so reading them needs the scale as a parameter.
 * **KITTI**: plain 16-bit grey, ``round(256 * d)``, 0 invalid.
 
-The encoder is NumPy + zlib (OpenCV cannot write text chunks). Pixels are decoded by OpenCV,
-the chunk structure (and the text chunk) by this module.
+The encoder is NumPy + zlib (OpenCV cannot write text chunks). Pixels are decoded by OpenCV
+(imported only to read), the chunk structure (and the text chunk) by this module.
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ import os
 import struct
 import zlib
 
-import cv2
 import numpy as np
 
 from transpec3d.errors import InputError
@@ -296,6 +295,8 @@ def _parse_chunks(path: str, data: bytes) -> _PngInfo:
 
 
 def _decode_pixels(path: str, data: bytes, max_pixels: int) -> np.ndarray:
+    import cv2  # reading only: a writer (project's PNG output) need not load OpenCV
+
     check_image_size(path, *png_header_size(data), max_pixels=max_pixels, error=PngError)
     pixels = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
     if pixels is None:
