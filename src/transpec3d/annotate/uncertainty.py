@@ -685,27 +685,38 @@ def _smallest_curvature(grid, noise, axis):
     """|Δ²| per raster step² along `axis` of the grid (NaN: no point), de-noised (0 where
     none): over two raster steps where the point has such triples, capped at the one-step
     value plus :data:`_CURVATURE_CAP_SIGMAS` times its noise; else over one step."""
-    moved, noise = np.moveaxis(grid, axis, 1), np.moveaxis(noise, axis, 1)
-    one_step = _smallest_second_difference(moved, noise, 1)
-    two_steps = _smallest_second_difference(moved, noise, 2)
-    cap = one_step + _CURVATURE_CAP_SIGMAS * np.sqrt(6.0 * noise)
-    curvature = np.where(np.isnan(two_steps), one_step, np.fmin(two_steps, cap))
-    return np.moveaxis(np.nan_to_num(curvature, nan=0.0), 1, axis)
+    moved = np.moveaxis(grid, axis, 1)
+    noise_6 = 6.0 * np.moveaxis(noise, axis, 1)
+    one_step = _smallest_second_difference(moved, noise_6, 1)
+    two_steps = _smallest_second_difference(moved, noise_6, 2)
+    # in place, the cap first: min(two steps, cap), one step where there are no two
+    curvature = np.sqrt(noise_6, out=noise_6)
+    curvature *= _CURVATURE_CAP_SIGMAS
+    curvature += one_step
+    np.fmin(two_steps, curvature, out=curvature)
+    np.copyto(curvature, one_step, where=np.isnan(two_steps))
+    return np.moveaxis(np.nan_to_num(curvature, nan=0.0, copy=False), 1, axis)
 
 
-def _smallest_second_difference(moved, noise, spacing):
+def _smallest_second_difference(moved, noise_6, spacing):
     """``|d(i + k) - 2 d(i) + d(i - k)| / k²`` along axis 1 (k = `spacing` raster steps),
-    its noise ``6 σ²`` removed in quadrature, the smallest of the triples centred on each
-    point and its two neighbours (NaN where none)."""
+    its noise `noise_6` (``6 σ²``) removed in quadrature, the smallest of the triples
+    centred on each point and its two neighbours (NaN where none)."""
     k = spacing
     second = np.full(moved.shape, np.nan)
-    second[:, k:-k] = np.abs(moved[:, 2 * k:] - 2.0 * moved[:, k:-k] + moved[:, :-2 * k])
-    second = np.sqrt(np.maximum(second**2 - 6.0 * noise, 0.0), where=np.isfinite(second),
-                     out=np.full(second.shape, np.nan))
-    second /= k**2
+    inner = second[:, k:-k]  # in place: the NaN of a missing point carries through
+    np.multiply(moved[:, k:-k], -2.0, out=inner)
+    inner += moved[:, 2 * k:]
+    inner += moved[:, :-2 * k]
+    np.square(inner, out=inner)
+    inner -= noise_6[:, k:-k]
+    np.maximum(inner, 0.0, out=inner)
+    np.sqrt(inner, out=inner)
+    if k > 1:
+        inner /= k**2
     smallest = second.copy()
-    smallest[:, 1:] = np.fmin(smallest[:, 1:], second[:, :-1])
-    smallest[:, :-1] = np.fmin(smallest[:, :-1], second[:, 1:])
+    np.fmin(smallest[:, 1:], second[:, :-1], out=smallest[:, 1:])
+    np.fmin(smallest[:, :-1], second[:, 1:], out=smallest[:, :-1])
     return smallest
 
 
