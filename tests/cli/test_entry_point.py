@@ -1,10 +1,16 @@
-"""The console script's process: one BLAS thread for every command, and an exit that skips
-the interpreter's teardown but keeps what an exit must do."""
+"""The console script's process: one BLAS thread for every command, an exit that skips the
+interpreter's teardown but keeps what an exit must do, and what a short command loads."""
 
+import json
 import os
 import subprocess
 import sys
 import textwrap
+
+import numpy as np
+
+from transpec3d.cli._output import emit
+from transpec3d.io.ply import write_ply
 
 
 def _run(code: str, **kwargs) -> subprocess.CompletedProcess:
@@ -68,3 +74,33 @@ def test_the_console_script_exits_with_the_command_status(tmp_path):
     assert done.stderr.startswith("transpec3d: error: missing.ply: ")
     assert len(done.stderr.splitlines()) == 1
     assert not (tmp_path / "out.pfm").exists()
+
+
+def test_project_loads_no_library_it_does_not_use(tmp_path):
+    write_ply(tmp_path / "cloud.ply", {"x": np.array([0.0, 3, 0, 3]), "y": np.array([0.0, 0, 3, 3]),
+                                       "z": np.ones(4), "raster_x": np.array([0, 1, 0, 1]),
+                                       "raster_y": np.array([0, 0, 1, 1])})
+    heavy = ("numba", "scipy", "cv2", "matplotlib", "yaml", "rich", "PIL")
+    done = _run(f"""
+        import sys
+        from transpec3d.cli import main
+        status = main(["project", "cloud.ply", "-W", "4", "-H", "4", "-o", "out.png", "--json"])
+        print(status, sorted(m for m in {heavy!r} if m in sys.modules))
+    """, cwd=tmp_path)
+    summary, last = done.stdout.splitlines()
+    assert json.loads(summary)["valid_fraction"] == 1.0
+    assert last == "0 []", done.stderr
+
+
+def test_the_text_lines_of_a_summary_are_made_only_to_be_printed(capsys):
+    made = []
+
+    def lines():
+        made.append("made")
+        yield "text"
+
+    emit({"a": 1}, lines(), json_mode=True, quiet=False)
+    emit({"a": 1}, lines(), json_mode=False, quiet=True)
+    assert made == [] and capsys.readouterr().out == '{"a": 1}\n'
+    emit({"a": 1}, lines(), json_mode=False, quiet=False)
+    assert made == ["made"] and capsys.readouterr().out == "text\n"

@@ -5,7 +5,9 @@ Each command lives in its own module of this package as a plain click command;
 :mod:`transpec3d.cli.commands` lists them and the group :data:`cli` (defined in
 :mod:`transpec3d.cli._group`) imports a command's module when the command is used, so
 ``from transpec3d.cli import cli`` gives the complete group. Heavy imports (NumPy
-kernels, OpenCV) happen inside the commands, so ``--help`` is fast. Summaries: :mod:`transpec3d.cli._output`.
+kernels, OpenCV) happen inside the commands, so ``--help`` is fast. Summaries:
+:mod:`transpec3d.cli._output`. The console script (:func:`entry_point`) exits without the
+interpreter's teardown (:func:`exit_without_teardown`).
 
 Exit status: 0 success, 2 user error (one clear message), 1 internal error, 130 after
 Ctrl-C (SIGINT), 143 after SIGTERM (one line on stderr, no traceback).
