@@ -1019,17 +1019,19 @@ def _row_span(typingctx, py, x0, y0, x1, y1, x2, y2, x3, y3, orientation):
                                     quad([ir.Constant(_F64, _FLAT_SIDE)] * 4))
         from_above = builder.fcmp_ordered(">", builder.fmul(quad([orientation] * 4), dy),
                                           quad([ir.Constant(_F64, 0.0)] * 4))
-        lows = _lanes(builder, builder.select(
-            builder.or_(flat, from_above), quad([ir.Constant(_F64, -math.inf)] * 4), crossing))
-        highs = _lanes(builder, builder.select(
+        lows = builder.select(
+            builder.or_(flat, from_above), quad([ir.Constant(_F64, -math.inf)] * 4), crossing)
+        highs = builder.select(
             builder.or_(flat, builder.not_(from_above)),
-            quad([ir.Constant(_F64, math.inf)] * 4), crossing))
+            quad([ir.Constant(_F64, math.inf)] * 4), crossing)
 
         def extreme(relation, values):
-            best = values[0]
-            for value in values[1:]:
-                best = builder.select(builder.fcmp_ordered(relation, value, best), value, best)
-            return best
+            # lanes 0, 1 against 2, 3, then the two winners: two vector steps
+            def better(a, b):
+                return builder.select(builder.fcmp_ordered(relation, a, b), a, b)
+
+            pair = better(_shuffled(builder, values, (0, 1)), _shuffled(builder, values, (2, 3)))
+            return better(*_lanes(builder, pair))
 
         return context.make_tuple(builder, signature.return_type,
                                   [extreme(">", lows), extreme("<", highs)])
