@@ -703,7 +703,7 @@ def _smallest_second_difference(moved, noise_6, spacing):
     its noise `noise_6` (``6 σ²``) removed in quadrature, the smallest of the triples
     centred on each point and its two neighbours (NaN where none)."""
     k = spacing
-    second = np.full(moved.shape, np.nan)
+    second = np.full_like(moved, np.nan)  # in `moved`'s memory order, as the ones below
     inner = second[:, k:-k]  # in place: the NaN of a missing point carries through
     np.multiply(moved[:, k:-k], -2.0, out=inner)
     inner += moved[:, 2 * k:]
@@ -714,7 +714,7 @@ def _smallest_second_difference(moved, noise_6, spacing):
     np.sqrt(inner, out=inner)
     if k > 1:
         inner /= k**2
-    smallest = second.copy()
+    smallest = second.copy(order="K")
     np.fmin(smallest[:, 1:], second[:, :-1], out=smallest[:, 1:])
     np.fmin(smallest[:, :-1], second[:, 1:], out=smallest[:, :-1])
     return smallest
