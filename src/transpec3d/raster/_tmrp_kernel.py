@@ -442,6 +442,8 @@ def _rasterise_band(
     drop_triangles = kept_triangles.shape[0] > 0
     cells_per_row = grid.shape[1] - 1
     shift = _run_shift(grid.shape[1], cell_row_low.shape[1])
+    # x, y of point i at 2i, 2i + 1: indexing `positions` multiplies by its row stride.
+    coordinates = positions.reshape(-1)
     for cy in range(grid.shape[0] - 1):
         # The cells from the first to the last run that reaches the band: a run's triangles
         # cover rows floor(low) .. ceil(high); inf / -inf: an empty run.
@@ -464,10 +466,11 @@ def _rasterise_band(
             if min(index_tl, index_tr, index_bl, index_br) >= 0:
                 # All four corners (the usual case): slots TL, TR, BL, BR.
                 present = 4
-                x0, y0, v0 = positions[index_tl, 0], positions[index_tl, 1], v[index_tl]
-                x1, y1, v1 = positions[index_tr, 0], positions[index_tr, 1], v[index_tr]
-                x2, y2, v2 = positions[index_bl, 0], positions[index_bl, 1], v[index_bl]
-                x3, y3, v3 = positions[index_br, 0], positions[index_br, 1], v[index_br]
+                x0, y0 = coordinates[2 * index_tl], coordinates[2 * index_tl + 1]
+                x1, y1 = coordinates[2 * index_tr], coordinates[2 * index_tr + 1]
+                x2, y2 = coordinates[2 * index_bl], coordinates[2 * index_bl + 1]
+                x3, y3 = coordinates[2 * index_br], coordinates[2 * index_br + 1]
+                v0, v1, v2, v3 = v[index_tl], v[index_tr], v[index_bl], v[index_br]
             else:
                 present = 0
                 for dy in range(2):
