@@ -733,7 +733,7 @@ def scene_uncertainty(disparity0, terms: PointTerms, fill0, rig: Rig, table_angl
         The left ground truth (px), NaN without.
     terms : PointTerms
         From :func:`rasterise_with_point_terms` (before the occluder mask and the fill);
-        its maps become the variances of the two sources (changed in place).
+        its maps, over the valid pixels' box, become the per-point sources' variances.
     fill0 : ndarray (H, W) bool or None
         The background fill's pixels.
     rig : Rig
