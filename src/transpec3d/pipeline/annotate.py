@@ -6,9 +6,11 @@ parallel processes by the pure :func:`transpec3d.annotate.scene.annotate_scene` 
 
 The batch is **atomic** and **resumable**: a worker writes each scene into a hidden
 temporary folder ``scenes/.partial-<id>-<pid>``; this process then records the scene in
-``dataset.json`` (rewritten atomically, scenes sorted by id) and only then renames the folder
-into place, so every scene folder in place has its manifest entry. A rerun keeps the scenes an
-earlier run finished (:mod:`transpec3d.pipeline._resume`). An interrupted run
+``dataset.json`` (rewritten atomically, scenes sorted by id; the scenes that finish while a
+rewrite waits go into the next one, see :class:`~transpec3d.pipeline._resume.SceneRecorder`)
+and only then renames the folder into place, so every scene folder in place has its manifest
+entry. A rerun keeps the scenes an earlier run finished (:mod:`transpec3d.pipeline._resume`).
+An interrupted run
 (KeyboardInterrupt or any other exception) stops its workers
 (:mod:`transpec3d.pipeline._pool`) and removes its temporary folders; every run first removes
 those a killed run left behind.
@@ -43,7 +45,7 @@ from transpec3d.io.outdir import output_errors, refuse_overlap
 from transpec3d.pipeline.check import refuse_unsound_capture
 from transpec3d.pipeline._pool import Placement, refuse_unusable_scheduler, run_tasks, \
     scheduler_address, start_fork_server, worker_count
-from transpec3d.pipeline._resume import reusable_entries, write_sorted_manifest
+from transpec3d.pipeline._resume import SceneRecorder, reusable_entries
 from transpec3d.pipeline.annotate_summary import (
     LRCheck,
     ObjectCoverage,
@@ -186,7 +188,6 @@ def annotate_capture(capture_dir, rig_path, out_dir, params: AnnotateParams | No
     manifest = Manifest(parameters=parameters, rig={"file": RIG_FILE, "sha256": rig_sha})
 
     reusable = reusable_entries(out, manifest, jobs)
-    entries = dict(reusable)
     result = AnnotateResult(dataset=out, parameters=parameters)
     result.skipped = sorted(reusable)
     todo = [job for job in jobs if job.scene_id not in reusable]
@@ -197,7 +198,7 @@ def annotate_capture(capture_dir, rig_path, out_dir, params: AnnotateParams | No
         if progress is not None:
             progress(f"kept {scene_id}", done, total)
     with output_errors(out):
-        write_sorted_manifest(out, manifest, entries)
+        recorder = SceneRecorder(out, manifest, reusable, _move_into_place)
     if progress is not None:
         progress(f"annotating {len(todo)} scene(s)", done, total)
 
@@ -212,14 +213,13 @@ def annotate_capture(capture_dir, rig_path, out_dir, params: AnnotateParams | No
                 scheduler=scheduler, placement=result.placement,
                 shared_paths=shared)) as finished:
             for entry, seconds, partial in finished:
-                entries[entry.id] = entry
-                write_sorted_manifest(out, manifest, entries)
-                _move_into_place(partial, scene_dir(out, entry.id))
+                recorder.add(entry, partial)
                 _add_seconds(result, seconds)
                 result.annotated.append(entry.id)
                 done += 1
                 if progress is not None:
                     progress(f"annotated {entry.id}", done, total)
+            recorder.flush()
     except BaseException:
         # The workers have stopped (closing the generator terminates them), so no one is
         # writing into the temporary folders any more.
