@@ -43,7 +43,7 @@ def test_a_blas_thread_count_set_by_the_user_is_kept():
 def test_the_exit_joins_threads_runs_atexit_flushes_and_keeps_the_status():
     done = _run("""
         import atexit, concurrent.futures, sys, threading, time
-        from transpec3d.cli import exit_without_teardown
+        from transpec3d.cli import _exit_without_teardown
 
         def late():
             time.sleep(0.2)
@@ -54,7 +54,7 @@ def test_the_exit_joins_threads_runs_atexit_flushes_and_keeps_the_status():
         atexit.register(print, "atexit ran")
         print("summary", end="")  # buffered: stdout is a pipe
         sys.stderr.write("warning\\n")
-        exit_without_teardown(3)
+        _exit_without_teardown(3)
         print("never printed")
     """)
     assert done.returncode == 3

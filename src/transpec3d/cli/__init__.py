@@ -7,7 +7,7 @@ Each command lives in its own module of this package as a plain click command;
 ``from transpec3d.cli import cli`` gives the complete group. Heavy imports (NumPy
 kernels, OpenCV) happen inside the commands, so ``--help`` is fast. Summaries:
 :mod:`transpec3d.cli._output`. The console script (:func:`entry_point`) exits without the
-interpreter's teardown (:func:`exit_without_teardown`).
+interpreter's teardown.
 
 Exit status: 0 success, 2 user error (one clear message), 1 internal error, 130 after
 Ctrl-C (SIGINT), 143 after SIGTERM (one line on stderr, no traceback).
@@ -67,11 +67,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def entry_point() -> None:
-    """Console-script entry point: :func:`main`, then :func:`exit_without_teardown`."""
-    exit_without_teardown(main())
+    """Console-script entry point: :func:`main`, then :func:`_exit_without_teardown`."""
+    _exit_without_teardown(main())
 
 
-def exit_without_teardown(status: int) -> None:
+def _exit_without_teardown(status: int) -> None:
     """End the process with `status` as a normal exit would, minus the interpreter's teardown.
 
     The teardown frees every object of every module one by one, about 20 ms of CPU once
