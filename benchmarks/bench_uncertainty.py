@@ -24,6 +24,10 @@ Prints, over all scored pixels (seeds and scenes pooled):
 - the same z figures with the true rig (no calibration error; u with its sensor1 and
   table terms), which separate the model's per-point terms from its calibration term;
 - each source's share of the total variance (``UncertaintyComponents.shares()``);
+- the calibration term against the seeds' own scatter: at the scored pixels every seed
+  has, the variance of the error across the seeds over the mean ``var_calibration`` (~1);
+  each seed's calibration error is one draw shared by all its pixels, so the pooled
+  coverage of a few seeds scatters about 95 % by itself, where this ratio does not;
 - the bootstrap's check: per rig parameter, the true rig's z-score in each seed's sample
   cloud ((true - calibrated) / std of the samples) and their RMS over the seeds (~1);
 - annotate's time with the uncertainty against without (target <= 1.3x), CPU and wall,
@@ -41,6 +45,7 @@ import statistics
 import sys
 import time
 from dataclasses import replace
+from functools import reduce
 from pathlib import Path
 
 import numpy as np
@@ -100,6 +105,7 @@ def main(argv=None) -> int:
     true_rig = replace(truth, uncertainty=_true_rig_uncertainty(scenes_capture))
     print("with the true rig (no calibration error):")
     print_z(pool([scene_records(scenes_capture, true_rig, truth, f"true-{model}")]), "  ")
+    print_calibration_term_check(records)
     print_bootstrap_check(rigs, truth)
     ok &= print_timing(scenes_capture, rigs[0])
     print_error_budget(scenes_capture, rigs[0], truth, BUDGET_SCENES)
@@ -159,13 +165,16 @@ def scene_records(capture: Path, rig, truth, tag: str) -> dict:
     folder = ROOT / "records" / tag
     folder.mkdir(parents=True, exist_ok=True)
     records, pending = [], []
-    for job in scene_jobs(capture):
+    for number, job in enumerate(scene_jobs(capture)):
         path = folder / f"{job.scene_id}.npz"
+        cached = {}
         if path.is_file():
             with np.load(path) as data:
-                records.append(dict(data))
+                cached = dict(data)
+        if "pixel" in cached:  # records written before the pixels were kept are made again
+            records.append(cached)
         else:
-            pending.append((job, path))
+            pending.append((number, job, path))
     if pending:
         records += _annotated_records(capture, rig, truth, pending)
     return pool(records)
@@ -180,7 +189,7 @@ def _annotated_records(capture: Path, rig, truth, pending) -> list[dict]:
     settings = read_capture_settings(capture)
     maps = rectification_maps(rig.sensor2)
     records = []
-    for job, path in pending:
+    for number, job, path in pending:
         scene = read_scene(settings, job, None, rig.sensor2.raw_size)
         expected, materials, scored = _truth_of(capture, scene, rig, truth)
         # the material mask a data set's author draws (annotate --class-masks)
@@ -190,7 +199,9 @@ def _annotated_records(capture: Path, rig, truth, pending) -> list[dict]:
         u = outputs.uncertainty.total()
         keep = scored & np.isfinite(gt) & np.isfinite(u)
         record = {"error": (gt[keep] - expected[keep]).astype(np.float64),
-                  "u": u[keep].astype(np.float64), "material": materials[keep]}
+                  "u": u[keep].astype(np.float64), "material": materials[keep],
+                  # the scene's number and the pixel, one integer
+                  "pixel": number * keep.size + np.flatnonzero(keep)}
         for source, variance in outputs.uncertainty.variances.items():
             record[f"var_{source}"] = variance[keep]
         np.savez(path, **record)
@@ -309,6 +320,35 @@ def reliability_diagram(record: dict, path: Path) -> None:
     print(f"  reliability diagram: {path}  (coverage at " + ", ".join(
         f"{100 * level:g} %: {100 * value:.1f}" for level, value in zip(levels, coverage,
                                                                         strict=True)) + ")")
+
+
+def print_calibration_term_check(records: dict) -> None:
+    """The variance of the error across the seeds against the mean ``var_calibration``, at
+    the scored pixels every seed has: one scene capture, so sensor1's noise and the table's
+    stops are the same for every seed (to the sub-pixel shifts between their
+    rectifications), and what varies is the calibration; overall and per quintile of the
+    term. Pixels by an occlusion edge in any seed are left out: they show either surface."""
+    if len(records) < 3:
+        return
+    common = reduce(np.intersect1d, [record["pixel"] for record in records.values()])
+    errors, predicted, edge = [], [], np.zeros(len(common), bool)
+    for record in records.values():
+        order = np.argsort(record["pixel"])
+        at = order[np.searchsorted(record["pixel"], common, sorter=order)]
+        errors.append(record["error"][at])
+        predicted.append(record["var_calibration"][at])
+        edge |= record["var_occlusion_edge"][at] > 0
+    scatter = np.var(errors, axis=0, ddof=1)[~edge]
+    predicted = np.mean(predicted, axis=0)[~edge]
+    edges = np.quantile(predicted, np.linspace(0, 1, 6))
+    quintile = np.clip(np.searchsorted(edges, predicted, side="right") - 1, 0, 4)
+    ratios = [scatter[quintile == k].sum() / predicted[quintile == k].sum() for k in range(5)]
+    # the seeds are the draws: a variance of n of them is itself off by √(2 / (n - 1))
+    print(f"calibration term against the {len(records)} seeds' scatter ({len(scatter)} px): "
+          f"variance across the seeds / mean var_calibration {scatter.sum() / predicted.sum():.2f}"
+          f" (±{np.sqrt(2 / (len(records) - 1)):.2f} for a right term); per quintile of the "
+          f"term ({', '.join(f'{np.sqrt(e):.4f}' for e in edges)} px) "
+          + " ".join(f"{ratio:.2f}" for ratio in ratios))
 
 
 def _parameters(rig_like) -> dict:
