@@ -26,7 +26,9 @@ pool's fork server imports meanwhile; the pool's start follows), the seconds per
 the workers summed over the scenes (wall clock in each worker: close to its CPU time unless
 the machine is overloaded), the largest peak resident memory (``VmHWM``) of a worker and the
 data set's size. CPU time and memory are sampled from ``/proc`` while the workers run (every
-0.2 s; a worker's last 0.2 s can be missed).
+0.2 s; a worker's last 0.2 s can be missed), the processes below this one listed every second
+(a listing reads every process's ``/proc`` entry, a few milliseconds on the shared machine,
+which the two workers on two cores would lose every 0.2 s).
 
 ``--scenes N`` annotates the first N scenes of such a capture instead (their lightings as in
 the full one, in ``bench_out/paper_scale_capture_<N>``), to try a change quickly: compare the
@@ -66,6 +68,7 @@ TARGET_PEAK_MB = 1536.0
 #: CPU per image set at which two free cores annotate the paper's data set in TARGET_S.
 CPU_TARGET_MS = 2 * 1000 * TARGET_S / IMAGE_SETS
 _SAMPLE_S = 0.2
+_LIST_S = 1.0
 
 
 def lighting_counts(scenes: int = SCENES, image_sets: int = IMAGE_SETS) -> list[int]:
@@ -140,8 +143,11 @@ class WorkerUsage:
         self._thread.join()
 
     def _watch(self) -> None:
+        pids, listed = [], -_LIST_S
         while not self._stop.wait(_SAMPLE_S):
-            for pid in _descendants(os.getpid()):
+            if time.monotonic() - listed >= _LIST_S:
+                pids, listed = _descendants(os.getpid()), time.monotonic()
+            for pid in pids:
                 peak, cpu = _vm_hwm_mb(pid), _cpu_seconds(pid)
                 if peak is not None:
                     self.peaks[pid] = max(peak, self.peaks.get(pid, 0.0))
