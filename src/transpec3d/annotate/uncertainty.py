@@ -891,17 +891,20 @@ def _sampled_fields(valid, box, evaluate, stride):
         fields = np.zeros((len(values), height, width))
         fields[:, rows, columns] = values
         return fields[(slice(None), *box)]
-    # Separable: each box row's weights on the node rows (two of them) times each box
-    # column's on the node columns, the sums over the valid nodes as matrix products (over
-    # the nodes around the box: every valid node is among them).
+    # Separable: interpolated between the node rows, then between the node columns (over
+    # the nodes around the box: every valid node is among them); the valid nodes' weights
+    # and their weighted values alike.
     rows, columns = np.arange(height)[box[0]], np.arange(width)[box[1]]
     first_row, first_column = int(rows[0]), int(columns[0])
-    row_weights, node_rows = _linear_weights(rows, _nodes(height, stride))
-    column_weights, node_columns = _linear_weights(columns, _nodes(width, stride))
-    column_weights = column_weights.T
+    between_rows, node_rows = _between_nodes(rows, _nodes(height, stride))
+    between_columns, node_columns = _between_nodes(columns, _nodes(width, stride))
+
+    def interpolated(on_nodes):  # (..., node rows, node columns) -> (..., rows, columns)
+        return between_columns(between_rows(on_nodes, -2), -1)
+
     grid_rows, grid_columns = np.meshgrid(node_rows, node_columns, indexing="ij")
     node_valid = valid[grid_rows, grid_columns]
-    weights = row_weights @ node_valid @ column_weights
+    weights = interpolated(node_valid.astype(float))
     box_valid = valid[box]
     lonely_rows, lonely_columns = np.nonzero(box_valid & (weights <= 1e-12))
     # the nodes and the pixels without a node around them in one evaluation
@@ -911,7 +914,7 @@ def _sampled_fields(valid, box, evaluate, stride):
                                       lonely_columns + first_column]))
     nodes = np.zeros((len(values), *grid_rows.shape))
     nodes[:, node_valid] = values[:, :node_count]
-    weighted = row_weights @ nodes @ column_weights
+    weighted = interpolated(nodes)
     fields = np.zeros(weighted.shape)
     with np.errstate(invalid="ignore", divide="ignore"):  # where no node weighs: not used
         np.divide(weighted, weights, out=fields, where=box_valid & (weights > 1e-12))
@@ -919,18 +922,24 @@ def _sampled_fields(valid, box, evaluate, stride):
     return fields
 
 
-def _linear_weights(positions, nodes):
-    """Linear interpolation's weights (P, n) of ascending `positions` (P,) between the two
-    of the ascending `nodes` (N >= 2) around each (the last two beyond them), and the n
-    nodes they weigh (those from the first position's cell to the last's)."""
+def _between_nodes(positions, nodes):
+    """Linear interpolation at ascending `positions` (P,) between the two of the ascending
+    `nodes` (N >= 2) around each (the last two beyond them): ``interpolate(values, axis)``
+    of values (n along `axis`) at the n nodes it needs (those from the first position's
+    cell to the last's), and those nodes."""
     cell = np.minimum(np.searchsorted(nodes, positions, side="right") - 1, len(nodes) - 2)
     fraction = (positions - nodes[cell]) / (nodes[cell + 1] - nodes[cell])
     first, end = int(cell[0]), int(cell[-1]) + 2
-    weights = np.zeros((len(positions), end - first))
-    every = np.arange(len(positions))
-    weights[every, cell - first] = 1.0 - fraction
-    weights[every, cell + 1 - first] = fraction
-    return weights, nodes[first:end]
+    cell -= first
+
+    def interpolate(values, axis):
+        shape = [1] * values.ndim
+        shape[axis] = -1
+        after = fraction.reshape(shape)
+        return (np.take(values, cell, axis=axis) * (1.0 - after)
+                + np.take(values, cell + 1, axis=axis) * after)
+
+    return interpolate, nodes[first:end]
 
 
 def _extent(mask):
