@@ -325,9 +325,10 @@ def test_placement_on_threads_agrees_with_one_thread(threads, monkeypatch):
 
 
 def test_cell_runs_hold_the_y_range_of_their_cells_corners():
-    # A tilted raster with gaps: each run of cells of a row of cells spans exactly the image
-    # y of its cells' corners (the bands skip the cells outside it), the last cell's right
-    # corners (the next run's first column) included.
+    # A tilted raster with gaps: each run of cells of a row of cells spans the image y of
+    # its cells' corners (the bands skip the cells outside it), the last cell's right
+    # corners (the next run's first column) included: exactly that of its and the next
+    # run's points.
     rng = np.random.default_rng(3)
     rx, ry = np.meshgrid(np.arange(150), np.arange(20))
     raster = np.stack([rx.ravel(), ry.ravel()], axis=1).astype(np.int32)
@@ -344,7 +345,9 @@ def test_cell_runs_hold_the_y_range_of_their_cells_corners():
     for cy in range(grid.shape[0] - 1):
         for run in range(runs):
             corners = y[cy:cy + 2, run * width:(run + 1) * width + 1]
-            assert low[cy, run] == np.nanmin(corners) and high[cy, run] == np.nanmax(corners)
+            assert low[cy, run] <= np.nanmin(corners) and high[cy, run] >= np.nanmax(corners)
+            points = y[cy:cy + 2, run * width:(run + 2) * width]
+            assert low[cy, run] == np.nanmin(points) and high[cy, run] == np.nanmax(points)
 
 
 @pytest.mark.parametrize("raster", [[[0, 0], [1, 0], [2, 0]], [[0, 0], [0, 1], [0, 2]]])

@@ -141,8 +141,7 @@ def place_on_raster(raster_index, low_x, low_y, first_point, end_point, position
     `grid` is pre-filled with -1 and indexed relative to ``(low_x, low_y)``. Also narrows
     `run_low` and `run_high` ((RH, R), pre-filled with inf / -inf) to the image y range of
     those points in each run of columns of each raster row: run k holds columns
-    ``k * w .. (k + 1) * w`` (the next run's first one too, so that it holds every corner
-    of cells ``k * w .. (k + 1) * w - 1``), ``w`` a power of two (:func:`_run_shift`).
+    ``k * w .. (k + 1) * w - 1``, ``w`` a power of two (:func:`_run_shift`).
     Threads can place disjoint point ranges at once, each with its own `run_low` and
     `run_high`; a raster index used in two ranges may then be missed as a duplicate (both
     threads see the cell free), which the caller detects by counting the cells taken.
@@ -177,12 +176,8 @@ def place_on_raster(raster_index, low_x, low_y, first_point, end_point, position
             duplicates += 1
         else:
             grid[row, column] = i
-            y = positions[i, 1]
-            low = min(low, y)
-            high = max(high, y)
-            if run > 0 and column == run << shift:
-                run_low[row, run - 1] = min(run_low[row, run - 1], y)
-                run_high[row, run - 1] = max(run_high[row, run - 1], y)
+            low = min(low, positions[i, 1])
+            high = max(high, positions[i, 1])
     if low <= high:
         run_low[current_row, current_run] = min(run_low[current_row, current_run], low)
         run_high[current_row, current_run] = max(run_high[current_row, current_run], high)
@@ -376,8 +371,9 @@ def _rasterise_band(
     v : ndarray (N,) float64
         Values of the points.
     cell_row_low, cell_row_high : ndarray (RH-1, R) float64
-        Image y extent of each run of cells of each row of cells (the runs of
-        :func:`place_on_raster`), to skip the cells far from the band.
+        Image y extent of the corners of each run of cells of each row of cells (cells
+        ``k * w .. (k + 1) * w - 1``, the runs of :func:`place_on_raster`), or more, to
+        skip the cells far from the band.
     height, width : int
         Image size.
     band_top, band_bottom : int

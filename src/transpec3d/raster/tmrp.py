@@ -269,8 +269,9 @@ def place_points_on_raster(raster_index, positions):
         Point index at each raster position (relative to the raster's minimum corner),
         -1 where there is none.
     cell_row_low, cell_row_high : ndarray, shape (RH-1, R), float64
-        Smallest and largest image y of the corners of each run of cells of each row of
-        cells (inf / -inf: none): R runs of a power of two of about ``_RUN_COLUMNS`` cells
+        Smallest and largest image y of the points of each run of each row of cells and of
+        the next run (inf / -inf: none), so of every corner of the run's cells: R runs of a
+        power of two of about ``_RUN_COLUMNS`` cells
         (:func:`~transpec3d.raster._tmrp_kernel.place_on_raster`).
     """
     n_points = positions.shape[0]
@@ -320,7 +321,12 @@ def place_points_on_raster(raster_index, positions):
             f"{duplicates} point(s) reuse a raster index already taken "
             f"(first: point {first} at raster index {rx}x{ry})"
         )
-    return grid, np.minimum(row_low[:-1], row_low[1:]), np.maximum(row_high[:-1], row_high[1:])
+    # A cell's corners lie in two rows of points and its run's last cells' right corners in
+    # the next run.
+    low, high = np.minimum(row_low[:-1], row_low[1:]), np.maximum(row_high[:-1], row_high[1:])
+    low[:, :-1] = np.minimum(low[:, :-1], low[:, 1:])
+    high[:, :-1] = np.maximum(high[:, :-1], high[:, 1:])
+    return grid, low, high
 
 
 def _placed(kernels, index, low_x, low_y, positions, raster_height, raster_width, threads):
