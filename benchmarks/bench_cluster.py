@@ -37,9 +37,10 @@ What "1 -> 2 workers" measures, so that it is the workers' scaling and nothing e
   printed too, start-up included, beside the start-up itself.
 - **The pool**: its one worker on one kernel thread (numba's and OpenCV's, as a Dask task's
   kernels run on their task's one thread: a worker's threads are its cores) over the pool of
-  2. By default ``--workers 1`` means one process, not one core: its TMRP and numba loops
-  run on every core and keep part of the second busy, so that speed-up (printed too) is
-  bounded by 2 cores over the cores one worker already uses, not by how the workers scale.
+  2 (whose workers run theirs on their share of the cores: one thread each). By default
+  ``--workers 1`` means one process, not one core: its TMRP and numba loops run on every
+  core and keep part of the second busy, so that speed-up (printed too) is bounded by 2
+  cores over the cores one worker already uses, not by how the workers scale.
   The one-thread run changes only this benchmark's process, not the default path (whose
   workers keep their kernels on every core when they are alone).
 

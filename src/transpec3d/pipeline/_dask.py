@@ -187,12 +187,11 @@ def _on_worker(task: Callable, job) -> tuple:
 
 
 def _kernels_on_one_thread() -> None:
-    """Run the kernels of the task on the calling thread only (see the module's docstring)."""
-    import cv2
-    import numba
+    """Run the kernels of the task on the calling thread only (see the module's docstring;
+    OpenCV's count is the whole worker's, whose every thread runs a task of its own)."""
+    from transpec3d.pipeline._pool import set_kernel_threads
 
-    numba.set_num_threads(1)  # this thread's parallel loops; TMRP's thread count follows it
-    cv2.setNumThreads(1)  # for the whole worker, whose every thread runs a task of its own
+    set_kernel_threads(1)
 
 
 def _dashboard(client) -> str | None:

@@ -9,6 +9,11 @@ aborts the child.
 With a Dask scheduler (``scheduler="dask-local:N"`` or ``"tcp://host:port"``) the same tasks
 run as Dask futures instead (:mod:`transpec3d.pipeline._dask`, imported only then: the
 default path needs no Dask and never imports it).
+
+The pool's workers share the cores: each runs its kernels (numba's parallel loops, TMRP,
+OpenCV) on ``cores // workers`` threads (at least one), as a Dask worker's threads are its
+cores; with one worker per core, more threads would only wait for each other (numba's OpenMP
+threads spin meanwhile). The results do not depend on the kernels' thread count.
 """
 
 from __future__ import annotations
@@ -205,9 +210,10 @@ def run_tasks(task: Callable, jobs: Sequence, workers: int, *, preload: str,
     if prepare is not None:
         prepare()
     context = start_fork_server(preload)
-    with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
-                                                mp_context=context,
-                                                initializer=_ignore_interrupts) as pool:
+    size = min(workers, len(jobs))
+    with concurrent.futures.ProcessPoolExecutor(max_workers=size, mp_context=context,
+                                                initializer=_start_worker,
+                                                initargs=(size,)) as pool:
         futures = [pool.submit(located, task, job) for job in jobs]
         try:
             for future in concurrent.futures.as_completed(futures):
@@ -250,11 +256,35 @@ def _record(placement: Placement, worker: str, result):
     return result
 
 
-def _ignore_interrupts() -> None:
-    """Worker initializer: Ctrl-C reaches the whole process group, but only the parent
+def _start_worker(pool_size: int) -> None:
+    """Worker initializer: the kernels on this worker's share of the cores (see the module's
+    docstring), and Ctrl-C ignored: it reaches the whole process group, but only the parent
     acts on it (it terminates the workers and removes what they wrote), so the workers
     print no traceback."""
+    import numba
+
+    set_kernel_threads(max(1, numba.config.NUMBA_NUM_THREADS // pool_size))
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def set_kernel_threads(threads: int) -> None:
+    """Run the calling thread's kernels on `threads` threads: numba's parallel loops (which
+    TMRP's thread count follows) and OpenCV's (for the whole process).
+
+    Examples
+    --------
+    >>> import cv2, numba
+    >>> before = numba.get_num_threads(), cv2.getNumThreads()
+    >>> set_kernel_threads(1)
+    >>> numba.get_num_threads(), cv2.getNumThreads()
+    (1, 1)
+    >>> numba.set_num_threads(before[0]); cv2.setNumThreads(before[1])
+    """
+    import cv2
+    import numba
+
+    numba.set_num_threads(threads)
+    cv2.setNumThreads(threads)
 
 
 def _terminate_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
