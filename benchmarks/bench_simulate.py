@@ -29,6 +29,9 @@ import tempfile
 import time
 from pathlib import Path
 
+# Before NumPy loads, as every transpec3d command does (pipeline._one_blas_thread): moving a
+# scene's active-stereo cloud ((N, 3) @ (3, 3)) cost 0.13 CPU-s on two BLAS threads, 0.01 on one
+import transpec3d.pipeline._one_blas_thread  # noqa: F401, I001
 import numpy as np
 
 SCENE = "full-resolution scene"
