@@ -10,8 +10,7 @@ temporary folder ``scenes/.partial-<id>-<pid>``; this process then records the s
 rewrite waits go into the next one, see :class:`~transpec3d.pipeline._resume.SceneRecorder`)
 and only then renames the folder into place, so every scene folder in place has its manifest
 entry. A rerun keeps the scenes an earlier run finished (:mod:`transpec3d.pipeline._resume`).
-An interrupted run
-(KeyboardInterrupt or any other exception) stops its workers
+An interrupted run (KeyboardInterrupt or any other exception) stops its workers
 (:mod:`transpec3d.pipeline._pool`) and removes its temporary folders; every run first removes
 those a killed run left behind.
 
