@@ -50,6 +50,9 @@ import sys
 import time
 from pathlib import Path
 
+# Before NumPy loads, as every transpec3d command does (cli.main): this process drives the
+# pool beside the workers, as annotate's does
+import transpec3d.pipeline._one_blas_thread  # noqa: F401, I001
 from transpec3d.annotate.params import AnnotateParams
 from transpec3d.pipeline.annotate import annotate_capture
 

@@ -48,6 +48,9 @@ from dataclasses import replace
 from functools import reduce
 from pathlib import Path
 
+# Before NumPy loads, as every transpec3d command does (cli.main): the timing then matches
+# how annotate runs
+import transpec3d.pipeline._one_blas_thread  # noqa: F401, I001
 import numpy as np
 
 from _captures import OUT, ensure_capture
