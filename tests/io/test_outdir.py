@@ -68,14 +68,7 @@ def test_a_failing_commit_puts_back_what_was_there(tmp_path, monkeypatch):
     (out / "a.txt").write_text("old a")
     (out / "b.txt").write_text("old b")
     before = tree(out)
-    real_replace = os.replace
-
-    def replace(source, target):
-        if Path(target).name == "b.txt" and STAGING_PREFIX in str(source):
-            raise OSError(errno.ENOSPC, "No space left on device")
-        real_replace(source, target)
-
-    monkeypatch.setattr(outdir.os, "replace", replace)
+    _disk_full_on_moving(monkeypatch, lambda source, target: Path(target).name == "b.txt")
     with pytest.raises(OutputError, match="no space left on device"):
         with OutputFolder(out) as folder:
             folder.path("a.txt").write_text("new a")
@@ -102,14 +95,7 @@ def test_one_file_whose_rename_fails_leaves_the_old_one(tmp_path, monkeypatch):
     out = tmp_path / "out"
     out.mkdir()
     (out / "image.pfm").write_text("old")
-    real_replace = os.replace
-
-    def replace(source, target):
-        if STAGING_PREFIX in str(source) and Path(target).parent == out:
-            raise OSError(errno.ENOSPC, "No space left on device")
-        real_replace(source, target)
-
-    monkeypatch.setattr(outdir.os, "replace", replace)
+    _disk_full_on_moving(monkeypatch, lambda source, target: Path(target).parent == out)
     with pytest.raises(OutputError, match="no space left on device"):
         with OutputFolder(out) as folder:
             folder.path("image.pfm").write_text("new")
@@ -256,3 +242,15 @@ def test_checked_relative_path(tmp_path):
             checked_relative_path(scene, value, "scene.yaml", "captures[0].images.left")
     with pytest.raises(InputError, match="must be a relative path"):
         checked_relative_path(scene, ["a"], "scene.yaml", "camera3")
+
+
+def _disk_full_on_moving(monkeypatch, fails):
+    """Make moving a staged file onto ``target`` raise ENOSPC where ``fails(source, target)``."""
+    real_replace = os.replace
+
+    def replace(source, target):
+        if STAGING_PREFIX in str(source) and fails(source, target):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_replace(source, target)
+
+    monkeypatch.setattr(outdir.os, "replace", replace)
