@@ -36,6 +36,7 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 
 from transpec3d.errors import InputError, ParameterError
+from transpec3d.pipeline._kernel_threads import set_kernel_threads
 
 _LOCAL_PREFIX = "dask-local:"
 #: Times a task may lose its worker before Dask gives up on it.
@@ -189,8 +190,6 @@ def _on_worker(task: Callable, job) -> tuple:
 def _kernels_on_one_thread() -> None:
     """Run the kernels of the task on the calling thread only (see the module's docstring;
     OpenCV's count is the whole worker's, whose every thread runs a task of its own)."""
-    from transpec3d.pipeline._pool import set_kernel_threads
-
     set_kernel_threads(1)
 
 

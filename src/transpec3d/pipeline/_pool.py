@@ -30,6 +30,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 from transpec3d.errors import ParameterError
+from transpec3d.pipeline._kernel_threads import set_kernel_threads
 
 #: The scheduler that means this machine's process pool.
 LOCAL_SCHEDULER = "local"
@@ -265,26 +266,6 @@ def _start_worker(pool_size: int) -> None:
 
     set_kernel_threads(max(1, numba.config.NUMBA_NUM_THREADS // pool_size))
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def set_kernel_threads(threads: int) -> None:
-    """Run the calling thread's kernels on `threads` threads: numba's parallel loops (which
-    TMRP's thread count follows) and OpenCV's (for the whole process).
-
-    Examples
-    --------
-    >>> import cv2, numba
-    >>> before = numba.get_num_threads(), cv2.getNumThreads()
-    >>> set_kernel_threads(1)
-    >>> numba.get_num_threads(), cv2.getNumThreads()
-    (1, 1)
-    >>> numba.set_num_threads(before[0]); cv2.setNumThreads(before[1])
-    """
-    import cv2
-    import numba
-
-    numba.set_num_threads(threads)
-    cv2.setNumThreads(threads)
 
 
 def _terminate_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
