@@ -94,6 +94,7 @@ from transpec3d.annotate.params import AnnotateParams
 from transpec3d.annotate.rasterise import rasterise_points
 from transpec3d.dataset.materials import CODE_OF_KIND
 from transpec3d.geometry.transform import apply_transform, rotate_vectors
+from transpec3d.rig.chain import table_motion
 from transpec3d.rig.model import Rig
 from transpec3d.stereo.disparity import project_to_rectified
 
@@ -1089,30 +1090,14 @@ def _calibration_chains(rig, pose, samples) -> _Chains:
     calib = rig.sensor2
     nominal = pose.T_gt_to_s
     stacks = _stacked_samples(tuple(samples))
-    motions = _table_motions(stacks.axis_points, stacks.axis_directions, pose.angle_deg)
+    motions = np.array([table_motion(point, direction, pose.angle_deg) for point, direction
+                        in zip(stacks.axis_points, stacks.axis_directions, strict=True)])
     # T_gt_to_s(α) = T_wcs_to_s · M(α) · T_gt_to_wcs, as RigSample.T_gt_to_s
     T_gt_to_s = np.concatenate([np.asarray(nominal, float)[None],
                                 stacks.T_wcs_to_s @ motions @ stacks.T_gt_to_wcs])
     nominal_cameras = _Cameras.of([(calib.K1, calib.D1, calib.K2, calib.D2, calib.R,
                                     calib.T)])
     return _Chains(T_gt_to_s[:, :3, :3], T_gt_to_s[:, :3, 3], nominal_cameras + stacks.cameras)
-
-
-def _table_motions(axis_points, axis_directions, angle_deg) -> np.ndarray:
-    """The table turns ``M(α)`` (S, 4, 4) about S axes (points and directions (S, 3), wcs)
-    by one angle (degrees): :func:`~transpec3d.rig.chain.table_motion` for each axis."""
-    angle = np.deg2rad(angle_deg)
-    unit = axis_directions / np.linalg.norm(axis_directions, axis=1, keepdims=True)
-    cross = np.zeros((len(unit), 3, 3))
-    cross[:, 0, 1], cross[:, 0, 2], cross[:, 1, 2] = -unit[:, 2], unit[:, 1], -unit[:, 0]
-    cross -= cross.transpose(0, 2, 1)
-    # Rodrigues, as geometry.transform.rotation_about_axis
-    rotation = np.eye(3) + np.sin(angle) * cross + (1.0 - np.cos(angle)) * cross @ cross
-    motions = np.zeros((len(unit), 4, 4))
-    motions[:, :3, :3] = rotation
-    motions[:, :3, 3] = axis_points - np.einsum("sij,sj->si", rotation, axis_points)
-    motions[:, 3, 3] = 1.0
-    return motions
 
 
 def _calibration_variance(points_gt, slope, calib, chains: _Chains) -> np.ndarray:
