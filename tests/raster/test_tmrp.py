@@ -324,32 +324,6 @@ def test_placement_on_threads_agrees_with_one_thread(threads, monkeypatch):
     np.testing.assert_array_equal(np.sort(grid.ravel()), np.arange(len(order)))
 
 
-def test_cell_runs_hold_the_y_range_of_their_cells_corners():
-    # A tilted raster with gaps: each run of cells of a row of cells spans the image y of
-    # its cells' corners (the bands skip the cells outside it), the last cell's right
-    # corners (the next run's first column) included: exactly that of its and the next
-    # run's points.
-    rng = np.random.default_rng(3)
-    rx, ry = np.meshgrid(np.arange(150), np.arange(20))
-    raster = np.stack([rx.ravel(), ry.ravel()], axis=1).astype(np.int32)
-    raster = raster[rng.random(len(raster)) > 0.2]
-    positions = np.stack([1.5 * raster[:, 0], 1.5 * raster[:, 1] + 0.3 * raster[:, 0]], axis=1)
-    positions += rng.uniform(0.0, 0.2, positions.shape)
-    grid, low, high = place_points_on_raster(raster, positions)
-    runs = low.shape[1]
-    width = 1
-    while runs * width < grid.shape[1]:
-        width *= 2
-    assert low.shape == high.shape == (grid.shape[0] - 1, runs) and width * runs < 300
-    y = np.where(grid >= 0, positions[grid, 1], np.nan)
-    for cy in range(grid.shape[0] - 1):
-        for run in range(runs):
-            corners = y[cy:cy + 2, run * width:(run + 1) * width + 1]
-            assert low[cy, run] <= np.nanmin(corners) and high[cy, run] >= np.nanmax(corners)
-            points = y[cy:cy + 2, run * width:(run + 2) * width]
-            assert low[cy, run] == np.nanmin(points) and high[cy, run] == np.nanmax(points)
-
-
 @pytest.mark.parametrize("raster", [[[0, 0], [1, 0], [2, 0]], [[0, 0], [0, 1], [0, 2]]])
 def test_raster_smaller_than_2x2_is_refused(raster):
     with pytest.raises(TranspecError, match="at least 2 raster columns and 2 rows"):

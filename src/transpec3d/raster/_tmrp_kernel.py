@@ -87,8 +87,6 @@ _BOX_MARGIN = 1e-6
 # Sides of a cell flatter than this (px of y) do not narrow its pixel rows: where they
 # cross a row is ill-conditioned.
 _FLAT_SIDE = 1e-3
-# Pixels (a cache line of their counts) that _finish_band tests at once for lazy pairs only.
-_FINISH_BLOCK = 16
 # The raster lines of the auto discontinuity rule: rows, columns, diagonals, antidiagonals.
 _LINE_STEP_Y = (0, 1, 1, 1)
 _LINE_STEP_X = (1, 0, 1, -1)
@@ -105,13 +103,6 @@ def _vector(builder, vector_type, lanes):
     for index, value in enumerate(lanes):
         vector = builder.insert_element(vector, value, ir.Constant(ir.IntType(32), index))
     return vector
-
-
-def _shuffled(builder, vector, lanes):
-    """The LLVM vector of the lanes `lanes` (indices) of `vector`: one shuffle, where a
-    vector built from the same scalars in another order costs the compiler a move per lane."""
-    mask = ir.Constant(ir.VectorType(ir.IntType(32), len(lanes)), list(lanes))
-    return builder.shuffle_vector(vector, vector, mask)
 
 
 def _lanes(builder, vector):
@@ -135,16 +126,15 @@ def raster_bounds(raster_index):
 
 @njit(cache=True, fastmath={"nnan"}, nogil=True)
 def place_on_raster(raster_index, low_x, low_y, first_point, end_point, positions, grid,
-                    run_low, run_high):
+                    row_low, row_high):
     """Write the index of each point of ``[first_point, end_point)`` into `grid`.
 
     `grid` is pre-filled with -1 and indexed relative to ``(low_x, low_y)``. Also narrows
-    `run_low` and `run_high` ((RH, R), pre-filled with inf / -inf) to the image y range of
-    those points in each run of columns of each raster row: run k holds columns
-    ``k * w .. (k + 1) * w - 1``, ``w`` a power of two (:func:`_run_shift`).
-    Threads can place disjoint point ranges at once, each with its own `run_low` and
-    `run_high`; a raster index used in two ranges may then be missed as a duplicate (both
-    threads see the cell free), which the caller detects by counting the cells taken.
+    `row_low` and `row_high` (per grid row, pre-filled with inf / -inf) to the image y
+    range of those points in each raster row. Threads can place disjoint point ranges at
+    once, each with its own `row_low` and `row_high`; a raster index used in two ranges may
+    then be missed as a duplicate (both threads see the cell free), which the caller
+    detects by counting the cells taken.
 
     Returns
     -------
@@ -155,21 +145,18 @@ def place_on_raster(raster_index, low_x, low_y, first_point, end_point, position
     """
     duplicates = 0
     first_duplicate = -1
-    shift = _run_shift(grid.shape[1], run_low.shape[1])
-    # The y range of the current run is kept in registers until the run changes: clouds
-    # usually list their points row by row.
-    current_row = current_run = 0
+    # The y range of the current raster row is kept in registers until the row changes:
+    # clouds usually list their points row by row.
+    current_row = raster_index[first_point, 1] - low_y if first_point < end_point else 0
     low, high = np.inf, -np.inf
     for i in range(first_point, end_point):
         row = raster_index[i, 1] - low_y
         column = raster_index[i, 0] - low_x
-        run = column >> shift
-        if row != current_row or run != current_run:
+        if row != current_row:
             if low <= high:
-                run_low[current_row, current_run] = min(run_low[current_row, current_run], low)
-                run_high[current_row, current_run] = max(run_high[current_row, current_run],
-                                                         high)
-            current_row, current_run, low, high = row, run, np.inf, -np.inf
+                row_low[current_row] = min(row_low[current_row], low)
+                row_high[current_row] = max(row_high[current_row], high)
+            current_row, low, high = row, np.inf, -np.inf
         if grid[row, column] >= 0:
             if duplicates == 0:
                 first_duplicate = i
@@ -179,19 +166,9 @@ def place_on_raster(raster_index, low_x, low_y, first_point, end_point, position
             low = min(low, positions[i, 1])
             high = max(high, positions[i, 1])
     if low <= high:
-        run_low[current_row, current_run] = min(run_low[current_row, current_run], low)
-        run_high[current_row, current_run] = max(run_high[current_row, current_run], high)
+        row_low[current_row] = min(row_low[current_row], low)
+        row_high[current_row] = max(row_high[current_row], high)
     return duplicates, first_duplicate
-
-
-@njit(cache=True, inline="always")
-def _run_shift(columns, runs):
-    """log2 of the width of the runs of :func:`place_on_raster`: the smallest power of two
-    that splits `columns` raster columns into `runs` runs."""
-    shift = 0
-    while runs << shift < columns:
-        shift += 1
-    return shift
 
 
 @njit(cache=True, nogil=True)
@@ -370,10 +347,8 @@ def _rasterise_band(
         Image positions ``(x, y)`` of the points.
     v : ndarray (N,) float64
         Values of the points.
-    cell_row_low, cell_row_high : ndarray (RH-1, R) float64
-        Image y extent of the corners of each run of cells of each row of cells (cells
-        ``k * w .. (k + 1) * w - 1``, the runs of :func:`place_on_raster`), or more, to
-        skip the cells far from the band.
+    cell_row_low, cell_row_high : ndarray (RH-1,) float64
+        Image y extent of each row of cells, to skip rows far from the band.
     height, width : int
         Image size.
     band_top, band_bottom : int
@@ -437,22 +412,11 @@ def _rasterise_band(
     logging = filtering or channels is not None
     drop_triangles = kept_triangles.shape[0] > 0
     cells_per_row = grid.shape[1] - 1
-    shift = _run_shift(grid.shape[1], cell_row_low.shape[1])
-    # x, y of point i at 2i, 2i + 1: indexing `positions` multiplies by its row stride.
-    coordinates = positions.reshape(-1)
     for cy in range(grid.shape[0] - 1):
-        # The cells from the first to the last run that reaches the band: a run's triangles
-        # cover rows floor(low) .. ceil(high); inf / -inf: an empty run.
-        first_cx, end_cx = cells_per_row, 0
-        for run in range(cell_row_low.shape[1]):
-            if cell_row_high[cy, run] > band_top - 1 and cell_row_low[cy, run] < band_bottom:
-                first_cx = min(first_cx, run << shift)
-                end_cx = min(cells_per_row, (run + 1) << shift)
-        for cx in range(end_cx):
-            # (Not a range from first_cx: it would cost every index below a test for
-            # negative values.)
-            if cx < first_cx:
-                continue
+        # Its triangles cover rows floor(low) .. ceil(high); inf / -inf: an empty row.
+        if cell_row_high[cy] <= band_top - 1 or cell_row_low[cy] >= band_bottom:
+            continue
+        for cx in range(grid.shape[1] - 1):
             cell = cy * cells_per_row + cx
             index_tl, index_tr = grid[cy, cx], grid[cy, cx + 1]
             index_bl, index_br = grid[cy + 1, cx], grid[cy + 1, cx + 1]
@@ -462,11 +426,10 @@ def _rasterise_band(
             if min(index_tl, index_tr, index_bl, index_br) >= 0:
                 # All four corners (the usual case): slots TL, TR, BL, BR.
                 present = 4
-                x0, y0 = coordinates[2 * index_tl], coordinates[2 * index_tl + 1]
-                x1, y1 = coordinates[2 * index_tr], coordinates[2 * index_tr + 1]
-                x2, y2 = coordinates[2 * index_bl], coordinates[2 * index_bl + 1]
-                x3, y3 = coordinates[2 * index_br], coordinates[2 * index_br + 1]
-                v0, v1, v2, v3 = v[index_tl], v[index_tr], v[index_bl], v[index_br]
+                x0, y0, v0 = positions[index_tl, 0], positions[index_tl, 1], v[index_tl]
+                x1, y1, v1 = positions[index_tr, 0], positions[index_tr, 1], v[index_tr]
+                x2, y2, v2 = positions[index_bl, 0], positions[index_bl, 1], v[index_bl]
+                x3, y3, v3 = positions[index_br, 0], positions[index_br, 1], v[index_br]
             else:
                 present = 0
                 for dy in range(2):
@@ -701,23 +664,6 @@ def _rasterise_band(
                                 pending_rx[pending] = corner_rx[k]
                                 pending_ry[pending] = corner_ry[k]
                             pending += 1
-                    if pending == 0:
-                        continue
-                    # The pixel's state in scalars while its candidates are added, stored
-                    # once after: stores into the state arrays might alias, so the compiler
-                    # would load it again for every candidate.
-                    sum_weight = sum_weighted_value = reference = 0.0
-                    ref_rx = ref_ry = low_rx = high_rx = low_ry = high_ry = tail = 0
-                    if n > 0:
-                        sum_weight = acc[SUM_WEIGHT, pixel]
-                        sum_weighted_value = acc[SUM_WEIGHTED_VALUE, pixel]
-                        if filtering:
-                            reference = acc[REFERENCE_VALUE, pixel]
-                            ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
-                            low_rx, high_rx = span[pixel, LOW_RX], span[pixel, HIGH_RX]
-                            low_ry, high_ry = span[pixel, LOW_RY], span[pixel, HIGH_RY]
-                        if logging:
-                            tail = log_tail[pixel]
                     for candidate in range(pending):
                         value = pending_value[candidate]
                         weight = pending_weight[candidate]
@@ -725,18 +671,30 @@ def _rasterise_band(
                         if n == 0:
                             # The first candidate sets the sums: acc is never cleared.
                             acc[FIRST_VALUE, pixel] = value
-                            sum_weight, sum_weighted_value = weight, weight * value
-                            reference, ref_rx, ref_ry = value, rx, ry
-                            low_rx = high_rx = rx
-                            low_ry = high_ry = ry
+                            acc[SUM_WEIGHT, pixel] = weight
+                            acc[SUM_WEIGHTED_VALUE, pixel] = weight * value
                         else:
-                            sum_weight += weight
-                            sum_weighted_value += weight * value
-                            if filtering:
+                            acc[SUM_WEIGHT, pixel] += weight
+                            acc[SUM_WEIGHTED_VALUE, pixel] += weight * value
+                        if filtering:
+                            if n == 0:
+                                acc[REFERENCE_VALUE, pixel] = value
+                                span[pixel, REF_RX] = rx
+                                span[pixel, REF_RY] = ry
+                                span[pixel, LOW_RX] = rx
+                                span[pixel, HIGH_RX] = rx
+                                span[pixel, LOW_RY] = ry
+                                span[pixel, HIGH_RY] = ry
+                            else:
+                                reference = acc[REFERENCE_VALUE, pixel]
                                 if value < reference if minimum else value > reference:
-                                    reference, ref_rx, ref_ry = value, rx, ry
-                                low_rx, high_rx = min(low_rx, rx), max(high_rx, rx)
-                                low_ry, high_ry = min(low_ry, ry), max(high_ry, ry)
+                                    acc[REFERENCE_VALUE, pixel] = value
+                                    span[pixel, REF_RX] = rx
+                                    span[pixel, REF_RY] = ry
+                                span[pixel, LOW_RX] = min(span[pixel, LOW_RX], rx)
+                                span[pixel, HIGH_RX] = max(span[pixel, HIGH_RX], rx)
+                                span[pixel, LOW_RY] = min(span[pixel, LOW_RY], ry)
+                                span[pixel, HIGH_RY] = max(span[pixel, HIGH_RY], ry)
                         if logging:
                             # Logged in the pixel's chain, for _finish_band to filter and
                             # _finish_channels to average (entries beyond the log's
@@ -753,20 +711,12 @@ def _rasterise_band(
                                 if n == 0:
                                     log_head[pixel] = log_size
                                 else:
-                                    log_next[tail] = log_size
-                                tail = log_size
+                                    log_next[log_tail[pixel]] = log_size
+                                log_tail[pixel] = log_size
                             log_size += 1
                         n += 1
-                    acc[SUM_WEIGHT, pixel] = sum_weight
-                    acc[SUM_WEIGHTED_VALUE, pixel] = sum_weighted_value
-                    if filtering:
-                        acc[REFERENCE_VALUE, pixel] = reference
-                        span[pixel, REF_RX], span[pixel, REF_RY] = ref_rx, ref_ry
-                        span[pixel, LOW_RX], span[pixel, HIGH_RX] = low_rx, high_rx
-                        span[pixel, LOW_RY], span[pixel, HIGH_RY] = low_ry, high_ry
-                    if logging:
-                        log_tail[pixel] = tail
-                    count[pixel] = n
+                    if pending:
+                        count[pixel] = n
     return log_size
 
 
@@ -827,18 +777,16 @@ def _cell_edges(typingctx, px, py, x0, y0, x1, y1, x2, y2, x3, y3):
         px, py, x0, y0, x1, y1, x2, y2, x3, y3 = args
         xs, ys = (x0, x1, x2, x3), (y0, y1, y2, y3)
 
-        x_slots, y_slots = _vector(builder, _QUAD, xs), _vector(builder, _QUAD, ys)
-
         def quad(lanes):
             return _vector(builder, _QUAD, lanes)
 
         def edge_signs(a_slots, b_slots):
-            bx = _shuffled(builder, x_slots, b_slots)
-            by = _shuffled(builder, y_slots, b_slots)
+            bx = quad([xs[k] for k in b_slots])
+            by = quad([ys[k] for k in b_slots])
             return builder.fsub(
                 builder.fmul(builder.fsub(quad([px] * 4), bx),
-                             builder.fsub(_shuffled(builder, y_slots, a_slots), by)),
-                builder.fmul(builder.fsub(_shuffled(builder, x_slots, a_slots), bx),
+                             builder.fsub(quad([ys[k] for k in a_slots]), by)),
+                builder.fmul(builder.fsub(quad([xs[k] for k in a_slots]), bx),
                              builder.fsub(quad([py] * 4), by)))
 
         f = edge_signs((0, 1, 2, 3), (1, 2, 3, 0))
@@ -906,40 +854,30 @@ def _diagonal_pair(typingctx, f0, f1, f2, f3, g0, g1, g2, g3, orientation, v0, v
         def pair(lane_a, lane_b):
             return _vector(builder, _PAIR, (lane_a, lane_b))
 
-        # The edge signs as the quads _cell_edges computed them, every pair below a shuffle
-        # of their lanes: built from scalar pairs, the compiler moved each lane on its own.
-        f = _vector(builder, _QUAD, (f0, f1, f2, f3))
-        g = _vector(builder, _QUAD, (g0, g1, g2, g3))
+        absolute = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(_PAIR, [_PAIR]), "llvm.fabs.v2f64")
 
-        def lanes_of(vector, lane_a, lane_b):
-            return _shuffled(builder, vector, (lane_a, lane_b))
+        def size_pair(lane_a, lane_b):
+            return builder.call(absolute, [pair(lane_a, lane_b)])
 
-        turn = _vector(builder, _QUAD, [orientation] * 4)
-        oriented_f, oriented_g = builder.fmul(f, turn), builder.fmul(g, turn)
-        zero = ir.Constant(_PAIR, [0.0, 0.0])
-
-        def signs(vector, lane_a, lane_b, relation):
+        def signs(lane_a, lane_b, relation):
             # (lane * orientation) relation 0, per lane
-            return builder.fcmp_ordered(relation, lanes_of(vector, lane_a, lane_b), zero)
+            oriented = builder.fmul(pair(lane_a, lane_b), pair(orientation, orientation))
+            return builder.fcmp_ordered(relation, oriented, ir.Constant(_PAIR, [0.0, 0.0]))
 
-        first = signs(oriented_f, 1, 3, ">")
+        first = signs(f1, f3, ">")
         # Inside triangle 0 / 3: f0 and g0 / g3 turn like the cell; inside 1 / 2: f2 and
         # g1 / g2 the other way.
         inside = builder.or_(
-            builder.and_(first, builder.and_(signs(oriented_f, 0, 0, ">="),
-                                             signs(oriented_g, 0, 3, ">="))),
-            builder.and_(signs(oriented_f, 1, 3, "<"),
-                         builder.and_(signs(oriented_f, 2, 2, "<="),
-                                      signs(oriented_g, 1, 2, "<="))))
+            builder.and_(first, builder.and_(signs(f0, f0, ">="), signs(g0, g3, ">="))),
+            builder.and_(signs(f1, f3, "<"), builder.and_(signs(f2, f2, "<="),
+                                                          signs(g1, g2, "<="))))
         found = builder.and_(*_lanes(builder, inside))
-        absolute = cgutils.get_or_insert_function(
-            builder.module, ir.FunctionType(_QUAD, [_QUAD]), "llvm.fabs.v4f64")
-        size_f, size_g = builder.call(absolute, [f]), builder.call(absolute, [g])
         # Triangle 0: (f1, g0, f0) opposite slots 0, 1, 2; 1: (f2, g1, f1), slots 1, 2, 3;
         # 3: (f0, g3, f3), slots 3, 0, 1; 2: (f3, g2, f2), slots 2, 3, 0.
-        a0 = builder.select(first, lanes_of(size_f, 1, 0), lanes_of(size_f, 2, 3))
-        a1 = builder.select(first, lanes_of(size_g, 0, 3), lanes_of(size_g, 1, 2))
-        a2 = builder.select(first, lanes_of(size_f, 0, 3), lanes_of(size_f, 1, 2))
+        a0 = builder.select(first, size_pair(f1, f0), size_pair(f2, f3))
+        a1 = builder.select(first, size_pair(g0, g3), size_pair(g1, g2))
+        a2 = builder.select(first, size_pair(f0, f3), size_pair(f1, f2))
         w0 = builder.select(first, pair(v0, v3), pair(v1, v2))
         w1 = builder.select(first, pair(v1, v0), pair(v2, v3))
         w2 = builder.select(first, pair(v2, v1), pair(v3, v0))
@@ -1006,10 +944,9 @@ def _row_span(typingctx, py, x0, y0, x1, y1, x2, y2, x3, y3, orientation):
         def quad(lanes):
             return _vector(builder, _QUAD, lanes)
 
-        x_slots, y_slots = quad(xs), quad(ys)
-        ax, ay = _shuffled(builder, x_slots, starts), _shuffled(builder, y_slots, starts)
-        dx = builder.fsub(_shuffled(builder, x_slots, ends), ax)
-        dy = builder.fsub(_shuffled(builder, y_slots, ends), ay)
+        ax, ay = quad([xs[k] for k in starts]), quad([ys[k] for k in starts])
+        dx = builder.fsub(quad([xs[k] for k in ends]), ax)
+        dy = builder.fsub(quad([ys[k] for k in ends]), ay)
         crossing = builder.fadd(ax, builder.fmul(builder.fdiv(dx, dy),
                                                  builder.fsub(quad([py] * 4), ay)))
         absolute = cgutils.get_or_insert_function(
@@ -1018,19 +955,17 @@ def _row_span(typingctx, py, x0, y0, x1, y1, x2, y2, x3, y3, orientation):
                                     quad([ir.Constant(_F64, _FLAT_SIDE)] * 4))
         from_above = builder.fcmp_ordered(">", builder.fmul(quad([orientation] * 4), dy),
                                           quad([ir.Constant(_F64, 0.0)] * 4))
-        lows = builder.select(
-            builder.or_(flat, from_above), quad([ir.Constant(_F64, -math.inf)] * 4), crossing)
-        highs = builder.select(
+        lows = _lanes(builder, builder.select(
+            builder.or_(flat, from_above), quad([ir.Constant(_F64, -math.inf)] * 4), crossing))
+        highs = _lanes(builder, builder.select(
             builder.or_(flat, builder.not_(from_above)),
-            quad([ir.Constant(_F64, math.inf)] * 4), crossing)
+            quad([ir.Constant(_F64, math.inf)] * 4), crossing))
 
         def extreme(relation, values):
-            # lanes 0, 1 against 2, 3, then the two winners: two vector steps
-            def better(a, b):
-                return builder.select(builder.fcmp_ordered(relation, a, b), a, b)
-
-            pair = better(_shuffled(builder, values, (0, 1)), _shuffled(builder, values, (2, 3)))
-            return better(*_lanes(builder, pair))
+            best = values[0]
+            for value in values[1:]:
+                best = builder.select(builder.fcmp_ordered(relation, value, best), value, best)
+            return best
 
         return context.make_tuple(builder, signature.return_type,
                                   [extreme(">", lows), extreme("<", highs)])
@@ -1083,44 +1018,27 @@ def _finish_band(raster_filter, acc, count, span, log_head, log_value, log_weigh
     for pixel in range(count.shape[0]):
         image[pixel] = acc[SUM_WEIGHTED_VALUE, pixel] / acc[SUM_WEIGHT, pixel]
     wants_counts = counts.shape[0] > 0
-    pixels = count.shape[0]
-    for block in range(0, pixels, _FINISH_BLOCK):
-        end = min(pixels, block + _FINISH_BLOCK)
-        if end - block == _FINISH_BLOCK:
-            # Most blocks hold only lazy pairs, which the loop above finished: their counts
-            # (all negative, so is their bitwise and) are only cleared. Fixed trip counts,
-            # so that the compiler turns each loop into a few vector operations.
-            lazy = -1
-            for k in range(_FINISH_BLOCK):
-                lazy &= count[block + k]
-            if lazy < 0:
-                for k in range(_FINISH_BLOCK):
-                    count[block + k] = 0
-                if wants_counts:
-                    for k in range(_FINISH_BLOCK):
-                        counts[block + k] = 2
-                continue
-        for pixel in range(block, end):
-            n = count[pixel]
-            count[pixel] = 0
-            if n < 0:
-                if wants_counts:
-                    counts[pixel] = 2
-                continue
-            if filtering and n > 1:
-                ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
-                if _is_conflict(ref_rx, ref_ry, span[pixel, LOW_RX], span[pixel, HIGH_RX],
-                                span[pixel, LOW_RY], span[pixel, HIGH_RY]):
-                    value, kept = _chain_average(n, log_head[pixel], log_value, log_weight,
-                                                 log_raster, log_next, True, ref_rx, ref_ry)
-                    if wants_counts:
-                        counts[pixel] = kept
-                    image[pixel] = value
-                    continue
+    for pixel in range(count.shape[0]):
+        n = count[pixel]
+        count[pixel] = 0
+        if n < 0:
             if wants_counts:
-                counts[pixel] = n
-            image[pixel] = pixel_average(n, acc[FIRST_VALUE, pixel], acc[SUM_WEIGHT, pixel],
-                                         acc[SUM_WEIGHTED_VALUE, pixel])
+                counts[pixel] = 2
+            continue
+        if filtering and n > 1:
+            ref_rx, ref_ry = span[pixel, REF_RX], span[pixel, REF_RY]
+            if _is_conflict(ref_rx, ref_ry, span[pixel, LOW_RX], span[pixel, HIGH_RX],
+                            span[pixel, LOW_RY], span[pixel, HIGH_RY]):
+                value, kept = _chain_average(n, log_head[pixel], log_value, log_weight,
+                                             log_raster, log_next, True, ref_rx, ref_ry)
+                if wants_counts:
+                    counts[pixel] = kept
+                image[pixel] = value
+                continue
+        if wants_counts:
+            counts[pixel] = n
+        image[pixel] = pixel_average(n, acc[FIRST_VALUE, pixel], acc[SUM_WEIGHT, pixel],
+                                     acc[SUM_WEIGHTED_VALUE, pixel])
 
 
 @njit(cache=True, inline="always")

@@ -44,9 +44,6 @@ _MIN_GRID_LIMIT = 1 << 22
 # The image is rasterised in bands of rows, a few per thread (see _project_bands).
 _BANDS_PER_THREAD = 16
 _MIN_BAND_HEIGHT = 32
-# The bands skip the cells of each raster row outside the y range of runs of about this
-# many columns (a tilted raster's rows cross several bands).
-_RUN_COLUMNS = 32
 # Raster placement is split between threads from this many points per thread on.
 _MIN_POINTS_PER_THREAD = 50_000
 # The band states of the last projection, reused by the next.
@@ -261,18 +258,16 @@ def place_points_on_raster(raster_index, positions):
     raster_index : array_like, shape (N, 2)
         Raster index ``(rx, ry)`` per point, integers (or integer-valued floats).
     positions : ndarray, shape (N, 2), float64, C-contiguous
-        Image position ``(x, y)`` of each point (px), for the y extent of the cells.
+        Image position ``(x, y)`` of each point (px), for the y extent of each row of cells.
 
     Returns
     -------
     grid : ndarray, shape (RH, RW), int32
         Point index at each raster position (relative to the raster's minimum corner),
         -1 where there is none.
-    cell_row_low, cell_row_high : ndarray, shape (RH-1, R), float64
-        Smallest and largest image y of the points of each run of each row of cells and of
-        the next run (inf / -inf: none), so of every corner of the run's cells: R runs of a
-        power of two of about ``_RUN_COLUMNS`` cells
-        (:func:`~transpec3d.raster._tmrp_kernel.place_on_raster`).
+    cell_row_low, cell_row_high : ndarray, shape (RH-1,), float64
+        Smallest and largest image y of the points of each row of cells (inf / -inf:
+        none).
     """
     n_points = positions.shape[0]
     index = np.asarray(raster_index)
@@ -321,27 +316,20 @@ def place_points_on_raster(raster_index, positions):
             f"{duplicates} point(s) reuse a raster index already taken "
             f"(first: point {first} at raster index {rx}x{ry})"
         )
-    # A cell's corners lie in two rows of points and its run's last cells' right corners in
-    # the next run.
-    low, high = np.minimum(row_low[:-1], row_low[1:]), np.maximum(row_high[:-1], row_high[1:])
-    low[:, :-1] = np.minimum(low[:, :-1], low[:, 1:])
-    high[:, :-1] = np.maximum(high[:, :-1], high[:, 1:])
-    return grid, low, high
+    return grid, np.minimum(row_low[:-1], row_low[1:]), np.maximum(row_high[:-1], row_high[1:])
 
 
 def _placed(kernels, index, low_x, low_y, positions, raster_height, raster_width, threads):
-    """The raster grid of the points and the image y range of each run of each grid row,
-    placed by `threads` threads (each a range of points), and the duplicates as one thread
-    would count them.
+    """The raster grid of the points and each grid row's image y range, placed by `threads`
+    threads (each a range of points), and the duplicates as one thread would count them.
 
     Returns ``(grid, row_low, row_high, duplicates, first_duplicate)``.
     """
     n_points = index.shape[0]
     chunk = -(-n_points // threads)
     grid = np.full((raster_height, raster_width), -1, dtype=np.int32)
-    runs = -(-raster_width // _RUN_COLUMNS)
-    row_low = np.full((threads, raster_height, runs), np.inf)
-    row_high = np.full((threads, raster_height, runs), -np.inf)
+    row_low = np.full((threads, raster_height), np.inf)
+    row_high = np.full((threads, raster_height), -np.inf)
     placed = _in_threads(threads, lambda worker: kernels.place_on_raster(
         index, low_x, low_y, worker * chunk, min(n_points, (worker + 1) * chunk), positions,
         grid, row_low[worker], row_high[worker]))
