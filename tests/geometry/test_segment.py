@@ -2,6 +2,8 @@ import numpy as np
 
 from scipy.spatial import cKDTree
 
+from transpec3d.errors import TranspecError
+from transpec3d.geometry import segment
 from transpec3d.geometry.segment import (
     connected_components,
     remove_planes,
@@ -25,6 +27,36 @@ def test_four_hemispheres_on_a_plate_before_a_background():
     assert all(abs(s.radius - 20.0) < 0.005 for s in result.spheres)
     masks = np.array([s.inliers for s in result.spheres] + [p.inliers for p in result.planes])
     assert masks.sum(axis=0).max() == 1  # no point is given to two shapes
+
+
+def _sphere_cap(centre, radius, rng, count=3000):
+    """Points of the half of a sphere that faces the origin (mm)."""
+    directions = rng.normal(size=(3 * count, 3))
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    facing = directions[directions @ centre < 0][:count]
+    return centre + radius * facing + rng.normal(0.0, 0.01, facing.shape)
+
+
+def test_a_ransac_draw_that_misses_is_drawn_again(monkeypatch):
+    # A bar scan of the simulator lost both its spheres when one RANSAC draw (about 1 % of
+    # them on small caps) found none: the search must draw again, not give the component up
+    rng = np.random.default_rng(5)
+    centres = np.array([[-50.0, 0.0, 600.0], [50.0, 0.0, 600.0]])
+    points = np.vstack([_sphere_cap(centre, 7.5, rng) for centre in centres])
+    real_fit, draws = segment.fit_sphere, []
+
+    def first_draw_misses(*args, **kwargs):
+        draws.append(kwargs["seed"])
+        if len(draws) == 1:
+            raise TranspecError("fit failed: RANSAC found no consistent set of points")
+        return real_fit(*args, **kwargs)
+
+    monkeypatch.setattr(segment, "fit_sphere", first_draw_misses)
+    found = segment_spheres(points, 7.5, fit_threshold=0.05).spheres
+    assert len(found) == 2
+    errors = [np.min(np.linalg.norm(centres - sphere.centre, axis=1)) for sphere in found]
+    assert max(errors) < 0.01
+    assert draws[1] != draws[0]  # the second draw has its own seed
 
 
 def test_components_and_planes_by_hand():

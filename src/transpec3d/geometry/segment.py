@@ -31,6 +31,13 @@ _SPACING_SAMPLE = 1000
 #: searches all pairs at once (the two-stage search then costs more than it saves).
 _MOST_OUTSIDE = 0.1
 _MAX_SPHERES_PER_COMPONENT = 4
+#: RANSAC draws per sphere search before a component is taken to hold no more spheres; each
+#: draw misses a sphere of a fifth of its component's points about 1 % of the time (4-point
+#: samples on a small cap: a bar scan of the simulator's seed 20 lost both its spheres).
+_SEARCH_DRAWS = 3
+#: Seed offset between those draws (apart from the offsets of a component's successive
+#: searches, so that a first draw is what it always was).
+_DRAW_SEED_STRIDE = 1000
 _FLAT_RMS_FRACTION = 0.3
 
 
@@ -244,27 +251,42 @@ def _spheres_in(points, component, radius, threshold, tolerance, min_points, see
 
     Each search is a RANSAC fit with the radius fixed to the nominal one, so that other
     shapes in the component (a rod, a plate edge) cannot win; the sphere is then refitted
-    with a free radius on the points near it and accepted if that radius is nominal.
+    with a free radius on the points near it and accepted if that radius is nominal. A
+    search that finds none draws again (:data:`_SEARCH_DRAWS` in all) before the component
+    is taken to hold no more.
     """
     found = []
     left = component
     for attempt in range(_MAX_SPHERES_PER_COMPONENT):
         if len(left) < min_points:
             break
-        try:
-            fixed = fit_sphere(points[left], radius=radius, ransac_threshold=threshold,
-                               seed=seed + attempt)
-            near = left[np.abs(_distances_to(fixed, points[left])) <= threshold + tolerance]
-            sphere = fit_sphere(points[near], ransac_threshold=threshold, seed=seed + attempt)
-        except TranspecError:
+        for draw in range(_SEARCH_DRAWS):
+            hit = _sphere_search(points, left, radius, threshold, tolerance, min_points,
+                                 seed + attempt + _DRAW_SEED_STRIDE * draw)
+            if hit is not None:
+                break
+        else:
             break
-        if sphere.inlier_count < min_points or abs(sphere.radius - radius) > tolerance:
-            break
+        sphere, inliers = hit
         mask = np.zeros(len(points), dtype=bool)
-        mask[near[sphere.inliers]] = True
+        mask[inliers] = True
         found.append(SphereFit(sphere.centre, sphere.radius, sphere.residuals, mask))
-        left = np.setdiff1d(left, near[sphere.inliers], assume_unique=True)
+        left = np.setdiff1d(left, inliers, assume_unique=True)
     return found
+
+
+def _sphere_search(points, left, radius, threshold, tolerance, min_points, seed):
+    """One RANSAC search for a sphere of nominal `radius` among the points `left`: the free
+    fit and its inliers (indices into `points`), or None."""
+    try:
+        fixed = fit_sphere(points[left], radius=radius, ransac_threshold=threshold, seed=seed)
+        near = left[np.abs(_distances_to(fixed, points[left])) <= threshold + tolerance]
+        sphere = fit_sphere(points[near], ransac_threshold=threshold, seed=seed)
+    except TranspecError:
+        return None
+    if sphere.inlier_count < min_points or abs(sphere.radius - radius) > tolerance:
+        return None
+    return sphere, near[sphere.inliers]
 
 
 def _distances_to(sphere: SphereFit, points: np.ndarray) -> np.ndarray:
