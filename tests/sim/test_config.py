@@ -93,3 +93,18 @@ def test_look_at_points_the_optical_axis_at_the_target():
     assert np.allclose(forward, np.array([0, 500, -200]) / np.hypot(500, 200))
     assert pose[2, 1] < 0  # image y (down) points down in the world
     assert volume_centre_wcs(default_sim_config())[2] == pytest.approx(40.0)
+
+
+def test_the_capture_states_the_configured_bias_sigma_not_the_bias_itself():
+    # a data sheet's σ of a material's bias is one fact, the bias the simulator applies
+    # another (a draw from it, in bench_uncertainty's replicates)
+    from transpec3d.sim.config import merge_sim_config
+    from transpec3d.sim.write_capture import sensor1_materials_description
+
+    default = sensor1_materials_description(default_sim_config())
+    assert {kind: entry["bias_sigma_mm"] for kind, entry in default.items()} == {
+        "transparent": 0.005, "translucent": 0.03, "diffuse": 0.0, "specular": 0.01}
+    drawn = merge_sim_config({"sensor1": {"material_bias_mm": {"transparent": 0.0123}}})
+    assert sensor1_materials_description(drawn)["transparent"]["bias_sigma_mm"] == 0.005
+    with pytest.raises(InputError, match="material_bias_sigma_mm: every value must be >= 0"):
+        merge_sim_config({"sensor1": {"material_bias_sigma_mm": {"specular": -0.01}}})

@@ -86,8 +86,9 @@ def check_ranges(config: dict, path) -> None:
     for dotted in _NON_NEGATIVE:
         if np.any(np.asarray(_lookup(config, dotted), dtype=float) < 0):
             raise InputError(path, f"{dotted}: must be >= 0, got {_lookup(config, dotted)}")
-    if any(factor < 0 for factor in config["sensor1"]["material_noise_factor"].values()):
-        raise InputError(path, "sensor1.material_noise_factor: every factor must be >= 0")
+    for key in ("material_noise_factor", "material_bias_sigma_mm"):
+        if any(value < 0 for value in config["sensor1"][key].values()):
+            raise InputError(path, f"sensor1.{key}: every value must be >= 0")
     if not np.linalg.norm(config["table"]["axis_direction"]) > 0:
         raise InputError(path, "table.axis_direction: must be a non-zero vector")
     if not 0.0 <= config["sensor2"]["alpha"] <= 1.0 and config["sensor2"]["alpha"] != -1.0:

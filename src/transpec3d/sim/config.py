@@ -70,6 +70,10 @@ _DEFAULTS: dict[str, Any] = {
                                   "specular": 4.0},
         "material_bias_mm": {"transparent": 0.005, "translucent": 0.04, "diffuse": 0.01,
                              "specular": 0.02},
+        # what capture.yaml states of each bias (a data sheet's standard uncertainty, mm):
+        # by default each one's size against the specimens' diffuse coating's
+        "material_bias_sigma_mm": {"transparent": 0.005, "translucent": 0.03, "diffuse": 0.0,
+                                   "specular": 0.01},
         "outlier_fraction": 0.001,
         "outlier_offset_mm": [1.0, 5.0],
     },
@@ -145,6 +149,8 @@ IDEAL_OVERRIDES: dict[str, Any] = {
                                           "diffuse": 1.0, "specular": 1.0},
                 "material_bias_mm": {"transparent": 0.0, "translucent": 0.0, "diffuse": 0.0,
                                      "specular": 0.0},
+                "material_bias_sigma_mm": {"transparent": 0.0, "translucent": 0.0,
+                                           "diffuse": 0.0, "specular": 0.0},
                 "outlier_fraction": 0.0},
     "sensor2": {"blur_sigma_px": 0.0, "vignetting": [0.0, 0.0], "gain": [1.0, 1.0]},
     "room": {"enabled": False},

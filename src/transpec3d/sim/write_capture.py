@@ -43,10 +43,11 @@ from transpec3d.sim.truth import SceneTruth, scene_truth, write_truth
 
 def sensor1_materials_description(config: dict) -> dict:
     """capture.yaml's ``sensor1.materials``: per thermally visible material kind, sensor1's
-    noise factor and bias relative to the specimens' coating (what a sensor's data sheet or
-    a material study would state). The bias is stated as a standard uncertainty of its
-    size: annotate does not correct it (a real sensor's bias on an object is not known to
-    better than its order), it widens u by it.
+    noise factor relative to the specimens' coating and the standard uncertainty of its
+    bias, ``sensor1.material_bias_sigma_mm`` (what a sensor's data sheet or a material study
+    would state; by default each bias's size against the coating's). annotate does not
+    correct the bias (a real sensor's bias on an object is not known to better than its
+    order), it widens u by it.
 
     Examples
     --------
@@ -56,8 +57,7 @@ def sensor1_materials_description(config: dict) -> dict:
     """
     s1, coating = config["sensor1"], MATTE_WHITE.kind
     return {kind: {"noise_factor": float(factor / s1["material_noise_factor"][coating]),
-                   "bias_sigma_mm": round(abs(float(s1["material_bias_mm"][kind])
-                                              - float(s1["material_bias_mm"][coating])), 9)}
+                   "bias_sigma_mm": float(s1["material_bias_sigma_mm"][kind])}
             for kind, factor in s1["material_noise_factor"].items()}
 
 
