@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import shutil
 import time
 from pathlib import Path
@@ -11,15 +13,17 @@ OUT = Path(__file__).resolve().parents[1] / "bench_out"
 
 
 def ensure_capture(folder: Path, scenes: int, lightings: int, *, scale: float = 1.0,
-                   ideal: bool = False, seed: int = 0) -> Path:
+                   ideal: bool = False, seed: int = 0, rig_config: dict | None = None) -> Path:
     """Simulate a capture into `folder` unless an earlier run left a matching one.
 
     A marker file names what was simulated (scenes, lightings, scale, ideal or imperfect
-    rig, the seed when not 0), so a capture of other settings, or one a run left
-    half-written, is made again.
+    rig, the seed when not 0, a digest of `rig_config`'s overrides when given), so a capture
+    of other settings, or one a run left half-written, is made again.
     """
+    overrides = ("-" + hashlib.sha256(json.dumps(rig_config, sort_keys=True).encode())
+                 .hexdigest()[:12]) if rig_config else ""
     marker = folder / (f".complete-{scenes}x{lightings}x{scale:g}-{'ideal' if ideal else 'room'}"
-                       + (f"-seed{seed}" if seed else ""))
+                       + (f"-seed{seed}" if seed else "") + overrides)
     if marker.is_file():
         return folder
     if folder.exists():
@@ -28,7 +32,7 @@ def ensure_capture(folder: Path, scenes: int, lightings: int, *, scale: float = 
 
     start = time.perf_counter()
     simulate_capture(folder, SimulateParams(scenes=scenes, lightings=lightings, seed=seed,
-                                            scale=scale, ideal=ideal))
+                                            scale=scale, ideal=ideal, rig_config=rig_config))
     print(f"simulated {folder.name} in {time.perf_counter() - start:.0f} s (once)", flush=True)
     marker.touch()
     return folder

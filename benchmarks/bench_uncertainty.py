@@ -1,33 +1,48 @@
 """Proof that the ground truth's standard uncertainty u is right, and its budget (issue 15).
 
-Settings (reduced to stay affordable on two shared cores): :data:`SCENES` simulated scenes
-(seed 0, ``scale`` :data:`SCALE`, :data:`LIGHTINGS` lighting, the imperfect rig: the
-default) and :data:`SEEDS` calibration seeds. The true rig is built from the simulator's
-configuration alone (:func:`transpec3d.sim.config.build_true_rig`); the seed draws only the
-noise. So seed 0's calibration scans are those of the scene capture, and seed k > 0's come
-from a capture of the same true rig without scenes (``simulate --scenes 0 --seed k``).
-Each is calibrated (with its bootstrap, ``CalibrateParams()``), and the scenes are
-annotated in this process with every calibrated rig and compared with the analytic truth
-on the pixels ``bench_annotate.py --accuracy`` scores (object pixels sensor1 saw, 2 px from
-silhouettes; :func:`transpec3d.sim.truth_compare.scored_pixels`). Everything is cached
-under ``bench_out/uncertainty`` (captures, rig files, per scene and rig the scored pixels'
-errors and variances, under the digests of the rig file and of the uncertainty model's
-source, so that a rig calibrated again, or a changed model, is annotated again); delete a
-rig file to calibrate it again, or the folder to start again.
+Settings (reduced to stay affordable on two shared cores): :data:`SEEDS` independent
+replicates of :data:`SCENES` simulated scenes each (``scale`` :data:`SCALE`,
+:data:`LIGHTINGS` lighting, the imperfect rig: the default). The true rig is built from the
+simulator's configuration alone (:func:`transpec3d.sim.config.build_true_rig`): every
+replicate has the same one. Replicate k is the capture of seed k — its own scenes, sensor1
+noise, table stops, calibration scans and board views — calibrated (with its bootstrap,
+``CalibrateParams()``) and annotated with that calibration, in this process. Its sensor1
+material biases are drawn for it: the coating's, plus N(0, σ_b²) for every other material,
+σ_b the standard uncertainty ``capture.yaml`` states (``sensor1.material_bias_sigma_mm``).
+That is what u assumes of a bias; the default simulator applies one fixed bias per material,
+at exactly σ_b and with one sign, to every capture, which no number of replicates would
+average (on the lowest 30 % of u it moved the pooled coverage from 94.7 to 92.8 %). Each
+replicate's calibration error is one draw shared by all its pixels, so the pooled coverage
+of a group scatters with the number of replicates; its standard error from their scatter is
+printed beside it. The ground truth is compared with the analytic truth on the pixels
+``bench_annotate.py --accuracy`` scores (object pixels sensor1 saw, 2 px from silhouettes;
+:func:`transpec3d.sim.truth_compare.scored_pixels`).
 
-Prints, over all scored pixels (seeds and scenes pooled):
+A second set annotates one scene capture (seed 0, the default biases) with the rig of each
+of :data:`SEEDS` calibration seeds (seed 0's calibration scans are those of that capture,
+seed k > 0's come from ``simulate --scenes 0 --seed k``): there sensor1's noise and the
+table's stops are the same for every rig, so the scatter across the rigs is the
+calibration's, to check that term on its own.
 
-- z = (GT - truth) / u: its std (target [0.8, 1.25]) and robust std (1.4826 MAD);
-- the coverage of GT ± 1.96 u (target 93-97 %) overall, per material class, per decile of
-  u and per calibration seed; the reliability diagram (coverage against nominal levels
-  10 ... 99 %) is written to ``bench_out/uncertainty/reliability.png``;
-- the same z figures with the true rig (no calibration error; u with its sensor1 and
-  table terms), which separate the model's per-point terms from its calibration term;
+Everything is cached under ``bench_out/uncertainty`` (captures, rig files, per scene and rig
+the scored pixels' errors and variances, under the digests of the rig file and of the
+uncertainty model's source, so that a rig calibrated again, or a changed model, is annotated
+again); delete a rig file to calibrate it again, or the folder to start again. A first run
+of the default settings takes about 30 minutes.
+
+Prints:
+
+- over the replicates (pooled): z = (GT - truth) / u, its std (target [0.8, 1.25]) and
+  robust std (1.4826 MAD); the coverage of GT ± 1.96 u (target 93-97 %) overall, per
+  material class, per decile of u and per replicate; the reliability diagram (coverage
+  against nominal levels 10 ... 99 %) is written to ``bench_out/uncertainty/reliability.png``;
 - each source's share of the total variance (``UncertaintyComponents.shares()``);
-- the calibration term against the seeds' own scatter: at the scored pixels every seed
-  has, the variance of the error across the seeds over the mean ``var_calibration`` (~1);
-  each seed's calibration error is one draw shared by all its pixels, so the pooled
-  coverage of a few seeds scatters about 95 % by itself, where this ratio does not;
+- on the one scene capture: the z figures with every calibration seed's rig and with the
+  true rig (no calibration error; u with its sensor1 and table terms), which separate the
+  model's per-point terms from its calibration term;
+- the calibration term against the seeds' own scatter there: at the scored pixels every
+  seed has, the variance of the error across the seeds over the mean ``var_calibration``
+  (~1);
 - the bootstrap's check: per rig parameter, the true rig's z-score in each seed's sample
   cloud ((true - calibrated) / std of the samples) and their RMS over the seeds (~1);
 - annotate's time with the uncertainty against without (target <= 1.3x), CPU and wall,
@@ -57,7 +72,7 @@ from _captures import OUT, ensure_capture
 from _error_budget import labelled_truth, print_error_budget
 
 SCENES = 20
-SEEDS = 5
+SEEDS = 36
 SCALE = 0.5
 LIGHTINGS = 1
 #: Target band of the z-score's standard deviation and of the 95 % interval's coverage.
@@ -89,24 +104,30 @@ def main(argv=None) -> int:
     if args.timing_only:
         return 0 if print_timing(scenes_capture, calibrated(scenes_capture,
                                                             ROOT / "rig_seed0.yaml")) else 1
+    model = _model_digest()
+    replicates = {seed: replicate_records(seed, args.scenes, model)
+                  for seed in range(args.seeds)}
+    print(f"{args.seeds} replicates of {args.scenes} scenes (each its own scenes, noise, "
+          f"material biases and calibration), scale {SCALE:g}, {LIGHTINGS} lighting, "
+          "imperfect rig")
+    pooled = pool(list(replicates.values()))
+    ok = print_calibration_figures(pooled, replicates)
+    reliability_diagram(pooled, ROOT / "reliability.png")
     truth = load_rig(scenes_capture / "truth" / "rig.yaml")
     rigs, tags = {}, {}
-    model = _model_digest()
     for seed in range(args.seeds):
         capture = scenes_capture if seed == 0 else simulated(ROOT / f"calibration_seed{seed}",
                                                              0, seed)
         rig_path = ROOT / f"rig_seed{seed}.yaml"
         rigs[seed] = calibrated(capture, rig_path)
         tags[seed] = f"seed{seed}-{_digest(rig_path.read_bytes())}-{model}"
-    print(f"{args.scenes} scenes x {args.seeds} calibration seeds, scale {SCALE:g}, "
-          f"{LIGHTINGS} lighting, imperfect rig")
     records = {seed: scene_records(scenes_capture, rig, truth, tags[seed])
                for seed, rig in rigs.items()}
-    pooled = pool(list(records.values()))
-    ok = print_calibration_figures(pooled, records)
-    reliability_diagram(pooled, ROOT / "reliability.png")
+    print(f"one scene capture (seed 0) annotated with each of the {args.seeds} calibration "
+          "seeds' rigs:")
+    print_z(pool(list(records.values())), "  ")
     true_rig = replace(truth, uncertainty=_true_rig_uncertainty(scenes_capture))
-    print("with the true rig (no calibration error):")
+    print("the same capture with the true rig (no calibration error):")
     print_z(pool([scene_records(scenes_capture, true_rig, truth, f"true-{model}")]), "  ")
     print_calibration_term_check(records)
     print_bootstrap_check(rigs, truth)
@@ -131,6 +152,34 @@ def simulated(folder: Path, scenes: int, seed: int) -> Path:
     """A capture of `scenes` scenes with `seed` (the benchmark's scale and lightings),
     simulated unless an earlier run left it complete."""
     return ensure_capture(folder, scenes, LIGHTINGS, scale=SCALE, seed=seed)
+
+
+def replicate_biases(seed: int) -> dict:
+    """sensor1's material biases of replicate `seed` (mm, > 0 deeper): the specimens'
+    coating's, plus for every other material a draw of N(0, σ_b²) with the σ_b
+    ``capture.yaml`` states."""
+    from transpec3d.sim.config import default_sim_config
+    from transpec3d.sim.specimens import MATTE_WHITE
+
+    s1 = default_sim_config()["sensor1"]
+    coating = s1["material_bias_mm"][MATTE_WHITE.kind]
+    rng = np.random.default_rng([seed, 15])
+    return {kind: coating + sigma * float(rng.standard_normal())
+            for kind, sigma in sorted(s1["material_bias_sigma_mm"].items())}
+
+
+def replicate_records(seed: int, scenes: int, model: str) -> dict:
+    """The records (:func:`scene_records`) of replicate `seed`: its capture of `scenes`
+    scenes with its own material biases, annotated with its own calibration."""
+    from transpec3d.rig.rigfile import load_rig
+
+    capture = ensure_capture(ROOT / f"replicate_seed{seed}", scenes, LIGHTINGS, scale=SCALE,
+                             seed=seed,
+                             rig_config={"sensor1": {"material_bias_mm": replicate_biases(seed)}})
+    rig_path = ROOT / f"rig_replicate{seed}_{scenes}_scenes.yaml"
+    rig = calibrated(capture, rig_path)
+    tag = f"replicate{seed}-{_digest(rig_path.read_bytes())}-{model}"
+    return scene_records(capture, rig, load_rig(capture / "truth" / "rig.yaml"), tag)
 
 
 def calibrated(capture: Path, rig_path: Path):
@@ -271,33 +320,61 @@ def variance_shares(record: dict) -> dict:
 def print_calibration_figures(pooled: dict, records: dict) -> bool:
     from transpec3d.dataset.materials import MATERIAL_CODES
 
-    print("calibrated rigs, all seeds pooled:")
+    print("the replicates pooled (each with its own calibration):")
     print_z(pooled, "  ")
     std, robust, coverage = z_figures(pooled)
     low, high = COVERAGE_TARGET
     ok = Z_STD_TARGET[0] <= std <= Z_STD_TARGET[1] and low <= coverage <= high
     print(f"  targets: z std in {list(Z_STD_TARGET)}, coverage {100 * low:g}-{100 * high:g} %"
           f"  {'ok' if ok else 'MISSED'}")
-    groups = [("material " + MATERIAL_CODES.get(int(code), str(code)),
-               pooled["material"] == code) for code in np.unique(pooled["material"])]
     edges = np.quantile(pooled["u"], np.linspace(0, 1, 11))
-    decile = np.clip(np.searchsorted(edges, pooled["u"], side="right") - 1, 0, 9)
-    groups += [(f"u decile {k + 1} ({edges[k]:.4f}-{edges[k + 1]:.4f} px)", decile == k)
-               for k in range(10)]
-    for name, mask in groups:
-        part = {key: value[mask] for key, value in pooled.items()}
-        std, robust, coverage = z_figures(part)
+
+    def decile(record):
+        return np.clip(np.searchsorted(edges, record["u"], side="right") - 1, 0, 9)
+
+    groups = [("material " + MATERIAL_CODES.get(int(code), str(code)),
+               lambda record, code=code: record["material"] == code)
+              for code in np.unique(pooled["material"])]
+    groups += [(f"u decile {k + 1} ({edges[k]:.4f}-{edges[k + 1]:.4f} px)",
+                lambda record, k=k: decile(record) == k) for k in range(10)]
+    print(f"  per group (± the standard error from the {len(records)} replicates' scatter: "
+          "each one's calibration error is one draw shared by its pixels):")
+    for name, select in groups:
+        mask = select(pooled)
+        std, robust, coverage = z_figures({key: value[mask] for key, value in pooled.items()})
         within = low <= coverage <= high
         ok &= within
         print(f"    {name:34s} {int(mask.sum()):8d} px  z std {std:5.2f}  robust {robust:5.2f}"
-              f"  coverage {100 * coverage:5.1f} %  {'ok' if within else 'MISSED'}")
+              f"  coverage {100 * coverage:5.1f} ± {100 * seed_standard_error(records, select):.1f}"
+              f" %  {'ok' if within else 'MISSED'}")
     for seed, record in records.items():
+        if not record["error"].size:
+            print(f"    replicate {seed}: no scored pixels")
+            continue
         std, robust, coverage = z_figures(record)
         error = np.abs(record["error"])
-        print(f"    seed {seed}: |err| median {np.median(error):.4f} / p95 "
+        print(f"    replicate {seed}: |err| median {np.median(error):.4f} / p95 "
               f"{np.quantile(error, 0.95):.4f} px, z std {std:.2f}, robust {robust:.2f}, "
               f"coverage {100 * coverage:.1f} %")
     return ok
+
+
+def seed_standard_error(records: dict, select) -> float:
+    """Standard error of a group's pooled coverage with the replicates as the independent
+    draws: the pixel-weighted scatter of their own coverages (the clustered standard error of
+    a ratio; 0 below two seeds with pixels in the group)."""
+    counts, coverages = [], []
+    for record in records.values():
+        mask = select(record)
+        if mask.any():
+            counts.append(mask.sum())
+            coverages.append(np.mean(np.abs(record["error"][mask] / record["u"][mask]) <= 1.96))
+    if len(counts) < 2:
+        return 0.0
+    weights = np.asarray(counts, float) / np.sum(counts)
+    coverages = np.asarray(coverages)
+    spread = weights * (coverages - weights @ coverages)
+    return float(np.sqrt(len(counts) / (len(counts) - 1) * np.sum(spread**2)))
 
 
 def reliability_diagram(record: dict, path: Path) -> None:
