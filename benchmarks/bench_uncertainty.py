@@ -49,7 +49,9 @@ Prints:
   medians of :data:`TIMING_RUNS` interleaved runs (alone with ``--timing-only``);
 - the calibrated rig's empirical error budget by component (``_error_budget.py``).
 
-Usage: ``python benchmarks/bench_uncertainty.py [--scenes N] [--seeds N] [--timing-only]``.
+Usage: ``python benchmarks/bench_uncertainty.py [--scenes N] [--seeds N] [--check-seeds N]
+[--timing-only]`` (``--seeds``: the replicates; ``--check-seeds``: the one capture's
+calibration seeds).
 """
 
 from __future__ import annotations
@@ -94,7 +96,9 @@ ROOT = OUT / "uncertainty"
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=SCENES)
-    parser.add_argument("--seeds", type=int, default=SEEDS)
+    parser.add_argument("--seeds", type=int, default=SEEDS, help="independent replicates")
+    parser.add_argument("--check-seeds", type=int, default=SEEDS,
+                        help="calibration seeds of the one-capture checks")
     parser.add_argument("--timing-only", action="store_true",
                         help="only annotate's time with the uncertainty against without")
     args = parser.parse_args(argv)
@@ -115,7 +119,7 @@ def main(argv=None) -> int:
     reliability_diagram(pooled, ROOT / "reliability.png")
     truth = load_rig(scenes_capture / "truth" / "rig.yaml")
     rigs, tags = {}, {}
-    for seed in range(args.seeds):
+    for seed in range(args.check_seeds):
         capture = scenes_capture if seed == 0 else simulated(ROOT / f"calibration_seed{seed}",
                                                              0, seed)
         rig_path = ROOT / f"rig_seed{seed}.yaml"
@@ -123,8 +127,8 @@ def main(argv=None) -> int:
         tags[seed] = f"seed{seed}-{_digest(rig_path.read_bytes())}-{model}"
     records = {seed: scene_records(scenes_capture, rig, truth, tags[seed])
                for seed, rig in rigs.items()}
-    print(f"one scene capture (seed 0) annotated with each of the {args.seeds} calibration "
-          "seeds' rigs:")
+    print(f"one scene capture (seed 0) annotated with each of the {args.check_seeds} "
+          "calibration seeds' rigs:")
     print_z(pool(list(records.values())), "  ")
     true_rig = replace(truth, uncertainty=_true_rig_uncertainty(scenes_capture))
     print("the same capture with the true rig (no calibration error):")
