@@ -53,3 +53,18 @@ def test_scale_decision():
     assert not decide_scale([1.0003], "never").applied
     with pytest.raises(TranspecError, match="scale policy"):
         decide_scale([1.0], "sometimes")
+
+
+def test_auto_scale_decision_false_alarms_at_the_rate_of_three_sigma():
+    # four poses of a sensor without scale error: three standard errors, each estimated
+    # from the four poses themselves, are exceeded in 5.8 % of captures (Student's t with 3
+    # degrees of freedom); the decision must hold the rate of a normal's 3 sigma, 0.27 %
+    rng = np.random.default_rng(11)
+    poses = 1.0 + 2e-5 * rng.standard_normal((20000, 4))
+    applied = np.mean([decide_scale(factors).applied for factors in poses])
+    assert 0.001 < applied < 0.005
+    mean_off_by_3_3_errors = 1.0 - 3.3 * 1e-5 + np.array([-1.5, 0.5, -0.5, 1.5]) * 1e-5 / np.std(
+        [-1.5, 0.5, -0.5, 1.5], ddof=1) * 2
+    decision = decide_scale(mean_off_by_3_3_errors)
+    assert abs(decision.mean - 1) / decision.standard_error == pytest.approx(3.3)
+    assert not decision.applied

@@ -11,7 +11,7 @@ Inputs (pinned names, all under the capture directory):
   :func:`transpec3d.pipeline._stereo_calibration.calibrate_from_capture`); optional
   ``calibration: {fit_threshold_mm: 0.25, apply_scale_factor: auto}``: the RANSAC inlier
   distance of every fit, and whether the sphere-bar scale factor is applied (``auto``:
-  when it differs from 1 by more than three standard errors, see
+  when it differs from 1 significantly (a t test at 0.27 %), see
   :func:`transpec3d.rig.scale.decide_scale`; ``always``; ``never``); optional
   ``table.angle_sigma_deg``, the table's angle repeatability (deg, default 0.0: unknown),
   copied into the rig's ``uncertainty`` section, and so is the optional

@@ -24,7 +24,7 @@ which defines the wcs, and sensor2's at α_S) are one table move each, so each r
 draws N(0, σ_α²) for each of the four moves; Δα gets the difference of the prism's two, the
 specimen's turn α_S the difference of its two.
 
-Where ``auto`` keeps the factor at 1 (the bar's mean within three standard errors of it),
+Where ``auto`` keeps the factor at 1 (the bar's mean within its noise of it),
 sensor2's lengths are its own and no replicate changes them. Taking the decision again on
 the four poses drawn with replacement flipped it in up to 14 of 32 replicates on the
 simulator (a draw of nearly equal poses has a tiny standard error), each moving the wcs by

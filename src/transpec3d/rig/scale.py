@@ -12,6 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import norm
+from scipy.stats import t as student_t
 
 from transpec3d.errors import TranspecError
 from transpec3d.geometry.fit import SphereFit, fit_sphere
@@ -132,7 +134,8 @@ def _away_from_rod(points: np.ndarray, centre: np.ndarray, other: np.ndarray) ->
 
 
 SCALE_POLICIES = ("auto", "always", "never")
-_SIGNIFICANCE = 3.0
+#: Two-sided false-alarm rate of ``auto``: that of three standard deviations of a normal.
+_FALSE_ALARM = 2.0 * float(norm.sf(3.0))
 
 
 @dataclass(frozen=True)
@@ -161,10 +164,14 @@ def decide_scale(factors, policy: str = "auto") -> ScaleDecision:
     """Whether to apply the measured scale factor.
 
     ``"always"`` applies the mean factor, ``"never"`` keeps 1.0 and only reports it;
-    ``"auto"`` applies it when it differs from 1 by more than three standard errors of the
-    mean over the poses, or when there is a single pose (whose noise cannot be judged).
-    A factor within its own noise of 1 would only add that noise to every length: on a
-    sensor 600 mm away, 3·10⁻⁵ moves the wcs by 18 µm.
+    ``"auto"`` applies it when it differs from 1 by more than its standard error (over the
+    n poses) times Student's t quantile with n - 1 degrees of freedom at the false-alarm
+    rate of three normal standard deviations (0.27 %, two-sided; 9.2 standard errors for
+    four poses, 19.2 for three), or when there is a single pose (whose noise cannot be
+    judged). The standard error is itself estimated from the n poses: three of them put a
+    true factor of 1 beyond three standard errors in 5.8 % of captures with four poses
+    (3 of 72 simulated ones). A factor within its own noise of 1 would only add that noise
+    to every length: on a sensor 600 mm away, 3·10⁻⁵ moves the wcs by 18 µm.
     """
     if policy not in SCALE_POLICIES:
         raise TranspecError(f"scale policy must be one of {', '.join(SCALE_POLICIES)}, "
@@ -172,7 +179,8 @@ def decide_scale(factors, policy: str = "auto") -> ScaleDecision:
     factors = np.asarray(factors, dtype=float).ravel()
     mean = float(np.mean(factors))
     error = float(np.std(factors, ddof=1) / np.sqrt(len(factors))) if len(factors) > 1 else None
-    significant = error is None or abs(mean - 1.0) > _SIGNIFICANCE * error
+    significant = error is None or abs(mean - 1.0) > error * float(
+        student_t.isf(_FALSE_ALARM / 2.0, len(factors) - 1))
     applied = policy == "always" or (policy == "auto" and significant)
     return ScaleDecision(factor=mean if applied else 1.0, mean=mean, standard_error=error,
                          applied=applied)
