@@ -211,6 +211,24 @@ def test_bad_view_is_rejected_and_the_pair_recalibrated(capture, board):
     assert fit.view_rms[3].max() > 0.5 and fit.rms < 0.05
 
 
+def test_a_view_far_worse_than_a_precise_calibration_is_rejected(capture, board):
+    """Views at 0.015 px, one view's left corners at 0.2 px: 13 times the median and below a
+    real rig's typical view, but not a view of this calibration (its combined RMS, 0.14 px,
+    passed the former 0.25 px floor)."""
+    truth, rng, n_views = capture["truth"], np.random.default_rng(5), 8
+    n_corners = board.inner_corners[0] * board.inner_corners[1]
+    lefts, rights = (
+        np.split(_true_corners(capture["poses"][:n_views], K, D, T, board)
+                 + rng.normal(0.0, 0.015, (n_views * n_corners, 2)), n_views)
+        for K, D, T in ((truth.K1, truth.D1, np.eye(4)),
+                        (truth.K2, truth.D2, make_transform(truth.R, truth.T))))
+    lefts[5] = lefts[5] + rng.normal(0.0, 0.2 / np.sqrt(2), lefts[5].shape)
+    fit = calibrate_from_corners(lefts, rights, board.inner_corners, board.square_mm,
+                                 truth.raw_size)
+    assert fit.used.tolist() == [k != 5 for k in range(n_views)]
+    assert 0.1 < np.sqrt(np.mean(fit.view_rms[5] ** 2)) < 0.25
+
+
 def test_board_with_three_circle_marker_is_detected(sensor2_truth, board, render_checkerboard_pair):
     truth = sensor2_truth(SCALE)
     pose = default_board_poses(1, board.distance_mm, np.random.default_rng(1), calib=truth)[0]

@@ -238,7 +238,7 @@ def _grey_at(image: np.ndarray, point: np.ndarray) -> float:
 
 def calibrate_from_corners(left_corners, right_corners, inner_corners, square_mm: float,
                            image_size, *, calibrate_flags: int = 0, reject_factor: float = 3.0,
-                           reject_floor_px: float = 0.25, max_rounds: int = 3) -> StereoFit:
+                           reject_floor_px: float = 0.1, max_rounds: int = 3) -> StereoFit:
     """Calibrate a stereo pair from corners found in both images of each view.
 
     Parameters
@@ -256,7 +256,9 @@ def calibrate_from_corners(left_corners, right_corners, inner_corners, square_mm
     reject_factor, reject_floor_px : float, optional
         A view is rejected when its RMS exceeds both ``reject_factor`` × the median view
         RMS and ``reject_floor_px``; the floor keeps the near-perfect views of a good
-        capture from being thinned out.
+        capture from being thinned out. At 0.25 px it kept a view with one camera at
+        0.29 px (19 times the median view) in a simulated capture, whose calibration then
+        put the ground truth 0.17 px off (median).
     max_rounds : int, optional
         Rejection rounds at most; each is followed by a new calibration.
 
