@@ -194,15 +194,22 @@ def test_rectified_size_and_report(capture):
     assert report.doffs == pytest.approx(calib.P2[0, 2] - calib.P1[0, 2])
 
 
+def _noisy_corners(capture, board, n_views, sigma_px, rng) -> tuple:
+    """The left and right corners of the capture's first `n_views` poses, exact projections
+    plus N(0, sigma_px²) noise: two lists of (cols·rows, 2) arrays."""
+    truth = capture["truth"]
+    n_corners = board.inner_corners[0] * board.inner_corners[1]
+    return tuple(
+        np.split(_true_corners(capture["poses"][:n_views], K, D, T, board)
+                 + rng.normal(0.0, sigma_px, (n_views * n_corners, 2)), n_views)
+        for K, D, T in ((truth.K1, truth.D1, np.eye(4)),
+                        (truth.K2, truth.D2, make_transform(truth.R, truth.T))))
+
+
 def test_bad_view_is_rejected_and_the_pair_recalibrated(capture, board):
     """Exact corner projections with 0.02 px noise; one view's right corners get 1.5 px."""
     truth, rng, n_views = capture["truth"], np.random.default_rng(3), 6
-    n_corners = board.inner_corners[0] * board.inner_corners[1]
-    lefts, rights = (
-        np.split(_true_corners(capture["poses"][:n_views], K, D, T, board)
-                 + rng.normal(0.0, 0.02, (n_views * n_corners, 2)), n_views)
-        for K, D, T in ((truth.K1, truth.D1, np.eye(4)),
-                        (truth.K2, truth.D2, make_transform(truth.R, truth.T))))
+    lefts, rights = _noisy_corners(capture, board, n_views, 0.02, rng)
     rights[3] = rights[3] + rng.normal(0.0, 1.5, rights[3].shape)
     fit = calibrate_from_corners(lefts, rights, board.inner_corners, board.square_mm,
                                  truth.raw_size)
@@ -216,12 +223,7 @@ def test_a_view_far_worse_than_a_precise_calibration_is_rejected(capture, board)
     real rig's typical view, but not a view of this calibration (its combined RMS, 0.14 px,
     passed the former 0.25 px floor)."""
     truth, rng, n_views = capture["truth"], np.random.default_rng(5), 8
-    n_corners = board.inner_corners[0] * board.inner_corners[1]
-    lefts, rights = (
-        np.split(_true_corners(capture["poses"][:n_views], K, D, T, board)
-                 + rng.normal(0.0, 0.015, (n_views * n_corners, 2)), n_views)
-        for K, D, T in ((truth.K1, truth.D1, np.eye(4)),
-                        (truth.K2, truth.D2, make_transform(truth.R, truth.T))))
+    lefts, rights = _noisy_corners(capture, board, n_views, 0.015, rng)
     lefts[5] = lefts[5] + rng.normal(0.0, 0.2 / np.sqrt(2), lefts[5].shape)
     fit = calibrate_from_corners(lefts, rights, board.inner_corners, board.square_mm,
                                  truth.raw_size)
