@@ -9,11 +9,10 @@ reports how much it varies.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import norm
-from scipy.stats import t as student_t
 
 from transpec3d.errors import TranspecError
 from transpec3d.geometry.fit import SphereFit, fit_sphere
@@ -135,7 +134,7 @@ def _away_from_rod(points: np.ndarray, centre: np.ndarray, other: np.ndarray) ->
 
 SCALE_POLICIES = ("auto", "always", "never")
 #: Two-sided false-alarm rate of ``auto``: that of three standard deviations of a normal.
-_FALSE_ALARM = 2.0 * float(norm.sf(3.0))
+_FALSE_ALARM = math.erfc(3.0 / math.sqrt(2.0))
 
 
 @dataclass(frozen=True)
@@ -179,11 +178,19 @@ def decide_scale(factors, policy: str = "auto") -> ScaleDecision:
     factors = np.asarray(factors, dtype=float).ravel()
     mean = float(np.mean(factors))
     error = float(np.std(factors, ddof=1) / np.sqrt(len(factors))) if len(factors) > 1 else None
-    significant = error is None or abs(mean - 1.0) > error * float(
-        student_t.isf(_FALSE_ALARM / 2.0, len(factors) - 1))
+    significant = error is None or abs(mean - 1.0) > error * _t_quantile(len(factors) - 1)
     applied = policy == "always" or (policy == "auto" and significant)
     return ScaleDecision(factor=mean if applied else 1.0, mean=mean, standard_error=error,
                          applied=applied)
+
+
+def _t_quantile(degrees_of_freedom: int) -> float:
+    """Student's t beyond which ``auto`` applies a factor (upper tail ``_FALSE_ALARM / 2``);
+    scipy.stats is imported here, not with the module (0.9 s, which every process that
+    loads a rig would pay)."""
+    from scipy.stats import t as student_t
+
+    return float(student_t.isf(_FALSE_ALARM / 2.0, degrees_of_freedom))
 
 
 def fit_scale_model(positions: np.ndarray, factors: np.ndarray) -> ScaleModel:
