@@ -63,8 +63,8 @@ def test_auto_scale_decision_false_alarms_at_the_rate_of_three_sigma():
     poses = 1.0 + 2e-5 * rng.standard_normal((20000, 4))
     applied = np.mean([decide_scale(factors).applied for factors in poses])
     assert 0.001 < applied < 0.005
-    mean_off_by_3_3_errors = 1.0 - 3.3 * 1e-5 + np.array([-1.5, 0.5, -0.5, 1.5]) * 1e-5 / np.std(
-        [-1.5, 0.5, -0.5, 1.5], ddof=1) * 2
-    decision = decide_scale(mean_off_by_3_3_errors)
+    # replicate 45's case: four poses whose mean is 3.3 standard errors (1e-5) below 1
+    spread = np.array([-1.5, 0.5, -0.5, 1.5])
+    decision = decide_scale(1.0 - 3.3e-5 + 2e-5 * spread / np.std(spread, ddof=1))
     assert abs(decision.mean - 1) / decision.standard_error == pytest.approx(3.3)
     assert not decision.applied
