@@ -372,7 +372,7 @@ def seed_standard_error(records: dict, select) -> float:
         mask = select(record)
         if mask.any():
             counts.append(mask.sum())
-            coverages.append(np.mean(np.abs(record["error"][mask] / record["u"][mask]) <= 1.96))
+            coverages.append(z_figures({key: record[key][mask] for key in ("error", "u")})[2])
     if len(counts) < 2:
         return 0.0
     weights = np.asarray(counts, float) / np.sum(counts)
