@@ -8,6 +8,7 @@ import pytest
 
 from transpec3d.rig.bootstrap import BootstrapInputs, bootstrap_samples
 from transpec3d.rig.scale import decide_scale
+from transpec3d.stereo.bootstrap import StereoLinearisation
 
 NOMINAL_CENTRES = np.array([[-30.0, 31.0, 0.0], [31.0, 29.5, 0.0], [-28.5, -29.0, 0.0],
                             [30.5, -27.5, 0.0]])
@@ -107,3 +108,44 @@ def test_applied_scale_factor_spreads_by_its_standard_error(exact_inputs):
 
 def test_no_replicates_give_no_samples(exact_inputs):
     assert bootstrap_samples(exact_inputs, RAW_CAMERAS, 0) == ()
+
+
+def _linearised_stereo(rng) -> StereoLinearisation:
+    """A stereo linearisation about `RAW_CAMERAS`, all 24 parameters free (fx fy cx cy and
+    five distortion coefficients per camera, rotation vector, T), with a random
+    well-conditioned normal matrix."""
+    basis = np.eye(24)
+    factor = rng.standard_normal((basis.shape[1], basis.shape[1]))
+    return StereoLinearisation(nominal=RAW_CAMERAS, basis=basis,
+                               normal=factor @ factor.T + np.eye(basis.shape[1]),
+                               residual_variance=0.02**2)
+
+
+def test_gaussian_draws_have_the_model_moments_exactly(exact_inputs):
+    """The stereo step and the table moves of 32 replicates: their sample mean is the
+    nominal and their sample covariance the model's, not a χ² scatter about it."""
+    stereo = _linearised_stereo(np.random.default_rng(5))
+    sigma_deg = 0.01
+    inputs = replace(exact_inputs, stereo=stereo, table_angle_sigma_deg=sigma_deg)
+    samples = bootstrap_samples(inputs, RAW_CAMERAS, 32, seed=6)
+    translations = np.array([s.sensor2_raw[5] for s in samples]) - RAW_CAMERAS[5]
+    covariance = stereo.basis @ (stereo.residual_variance * np.linalg.inv(stereo.normal)) \
+        @ stereo.basis.T
+    np.testing.assert_allclose(translations.mean(axis=0), 0, atol=1e-12)
+    np.testing.assert_allclose(translations.T @ translations / 32, covariance[-3:, -3:],
+                               rtol=1e-9)
+    nominal = bootstrap_samples(exact_inputs, RAW_CAMERAS, 1)[0]
+    delta_alpha = np.array([s.delta_alpha_deg for s in samples]) - nominal.delta_alpha_deg
+    assert abs(delta_alpha.mean()) < 1e-12
+    assert delta_alpha.std() == pytest.approx(np.sqrt(2) * sigma_deg, rel=1e-9)
+
+
+def test_fewer_replicates_than_gaussian_parameters_draw_plainly(exact_inputs):
+    """Five replicates cannot match 24 stereo parameters' moments: plain draws, still
+    about the nominal."""
+    stereo = _linearised_stereo(np.random.default_rng(7))
+    samples = bootstrap_samples(replace(exact_inputs, stereo=stereo), RAW_CAMERAS, 5, seed=8)
+    translations = np.array([s.sensor2_raw[5] for s in samples]) - RAW_CAMERAS[5]
+    assert len(samples) == 5
+    assert 0 < np.abs(translations).max() < 1.0
+    assert abs(translations.mean(axis=0)).max() > 1e-6

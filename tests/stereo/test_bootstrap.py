@@ -3,7 +3,7 @@ measured again.
 
 Synthetic checkerboard views of a known stereo pair with corner noise σ: the replicates'
 covariance must match that of re-fits of the same views with fresh noise, and the residual
-σ must be the corner noise. (Over 12 simulated calibration seeds, the truth's z-scores in
+σ must be the corner noise. (Over 36 simulated calibration seeds, the truth's z-scores in
 the replicates have an RMS near 1: benchmarks/bench_uncertainty.py.)"""
 
 import cv2

@@ -24,6 +24,16 @@ which defines the wcs, and sensor2's at α_S) are one table move each, so each r
 draws N(0, σ_α²) for each of the four moves; Δα gets the difference of the prism's two, the
 specimen's turn α_S the difference of its two.
 
+The Gaussian draws of all replicates (the stereo step, the four table moves, the scale
+factor) are made together with exact sample moments (:func:`_matched_normals`): each
+column's mean is 0 and their covariance over the replicates the identity. ``annotate``
+takes each pixel's calibration variance over the samples; of plain draws that variance of a
+linear function scatters as χ²_{S-1}/S about the true one, which costs the 95 % interval
+1.3 points of coverage at S = 32 (93.7 %, a t distribution's), and the stereo step carries
+most of the calibration variance. With matched moments the Gaussian parts' variance of any
+linear function is exact; only the resampled fits (the axis, hemispheres, prism faces) keep
+their sampling scatter.
+
 Where ``auto`` keeps the factor at 1 (the bar's mean within its noise of it),
 sensor2's lengths are its own and no replicate changes them. Taking the decision again on
 the four poses drawn with replacement flipped it in up to 14 of 32 replicates on the
@@ -52,6 +62,8 @@ from transpec3d.rig.model import RigSample, TurningAxis
 from transpec3d.rig.scale import decide_scale
 
 __all__ = ["BootstrapInputs", "bootstrap_samples", "sensor1_noise_mm"]
+
+_TABLE_MOVES = 4  # the prism's two and the specimen's two (sensor1's scan, sensor2's view)
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,10 +141,13 @@ def bootstrap_samples(inputs: BootstrapInputs, sensor2_raw: tuple, replicates: i
     if replicates == 0:
         return ()
     rng = np.random.default_rng(seed)
+    stereo_columns = 0 if inputs.stereo is None else inputs.stereo.free_parameters
+    # the stereo step, then the four table moves, then the scale factor
+    normals = _matched_normals(rng, replicates, stereo_columns + _TABLE_MOVES + 1)
     axes = _axis_replicates(inputs.ball_centres_gt, rng, replicates)
     samples = []
-    for axis_gt in axes:
-        scale = _scale_replicate(inputs, rng)
+    for axis_gt, drawn in zip(axes, normals, strict=True):
+        scale = _scale_replicate(inputs, drawn[-1])
         T_wcs_to_gt = frame_from_layout(_hemisphere_replicate(inputs.hemispheres_sensor1, rng),
                                         inputs.nominal_centres)
         centres_s = _hemisphere_replicate(inputs.hemispheres_sensor2, rng)
@@ -141,26 +156,50 @@ def bootstrap_samples(inputs: BootstrapInputs, sensor2_raw: tuple, replicates: i
         normals = [_plane_normal_replicate(points, normal, rng)
                    for points, normal in inputs.prism_faces]
         # the prism's two table moves and the specimen's turn from 0 to α_S, off by their errors
-        prism_errors, specimen_error = _table_errors(inputs.table_angle_sigma_deg, rng)
+        prism_errors, specimen_error = _table_errors(
+            inputs.table_angle_sigma_deg, drawn[stereo_columns:stereo_columns + _TABLE_MOVES])
         delta_alpha = (rotary_angle_deg(normals[0], normals[1], axis_gt.direction)
                        + prism_errors[1] - prism_errors[0])
         point, direction = axis_gt.transformed(invert_transform(T_wcs_to_gt))
         specimen_angle = specimen_error + (delta_alpha if inputs.specimen_angle_deg is None
                                            else inputs.specimen_angle_deg)
         T_wcs_to_s = T_wcs_to_s_from_specimen(T_spec_to_s, point, direction, specimen_angle)
-        samples.append(RigSample(sensor2_raw=_stereo_replicate(inputs.stereo, sensor2_raw, rng),
+        samples.append(RigSample(sensor2_raw=_stereo_replicate(inputs.stereo, sensor2_raw,
+                                                               drawn[:stereo_columns]),
                                  axis=TurningAxis(point=point, direction=direction),
                                  delta_alpha_deg=delta_alpha, T_wcs_to_gt=T_wcs_to_gt,
                                  T_wcs_to_s=T_wcs_to_s, scale_factor=scale))
     return tuple(samples)
 
 
-def _table_errors(sigma_deg: float, rng) -> tuple[np.ndarray, float]:
+def _matched_normals(rng, rows: int, columns: int) -> np.ndarray:
+    """Standard normal draws (rows, columns) with exact sample moments: every column's mean
+    0 and ``Zᵀ Z / rows`` the identity (moment matching; Boyle, Broadie and Glasserman
+    1997), whenever ``rows > columns``; plain draws otherwise (too few rows to match).
+
+    The draws are centred and whitened by the symmetric inverse square root of their
+    sample covariance, which moves each row the least.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> draws = _matched_normals(np.random.default_rng(0), 32, 5)
+    >>> bool(np.allclose(draws.mean(axis=0), 0) and np.allclose(draws.T @ draws / 32, np.eye(5)))
+    True
+    """
+    draws = rng.standard_normal((rows, columns))
+    if rows <= columns:
+        return draws
+    draws -= draws.mean(axis=0)
+    variances, directions = np.linalg.eigh(draws.T @ draws / rows)
+    return draws @ (directions / np.sqrt(variances)) @ directions.T
+
+
+def _table_errors(sigma_deg: float, normals: np.ndarray) -> tuple[np.ndarray, float]:
     """Angle errors (degrees) of the prism's two table moves, and of the specimen's turn from
-    sensor1's scan at 0 to sensor2's at α_S (the difference of those two moves' errors)."""
-    if sigma_deg == 0:
-        return np.zeros(2), 0.0
-    errors = sigma_deg * rng.standard_normal(4)
+    sensor1's scan at 0 to sensor2's at α_S (the difference of those two moves' errors),
+    from four standard normal draws."""
+    errors = sigma_deg * np.asarray(normals, dtype=float)
     return errors[:2], float(errors[3] - errors[2])
 
 
@@ -207,15 +246,16 @@ def _axis_replicates(centres: np.ndarray, rng, replicates: int) -> list:
     return axes
 
 
-def _scale_replicate(inputs: BootstrapInputs, rng) -> float:
-    """The applied scale factor drawn about itself with its standard error, N(f, se²); the
-    nominal factor where the decision kept 1, or one pose left no standard error."""
+def _scale_replicate(inputs: BootstrapInputs, normal: float) -> float:
+    """The applied scale factor drawn about itself with its standard error, ``f + se ·
+    normal``; the nominal factor where the decision kept 1, or one pose left no standard
+    error."""
     if not inputs.bar_scales:
         return inputs.scale_factor
     decision = decide_scale(list(inputs.bar_scales), inputs.scale_policy)
     if not decision.applied or decision.standard_error is None:
         return inputs.scale_factor
-    return decision.factor + decision.standard_error * float(rng.standard_normal())
+    return decision.factor + decision.standard_error * float(normal)
 
 
 def _hemisphere_replicate(hemispheres, rng) -> np.ndarray:
@@ -247,7 +287,7 @@ def _plane_normal_replicate(points: np.ndarray, normal: np.ndarray, rng) -> np.n
     return fitted if fitted @ normal >= 0 else -fitted
 
 
-def _stereo_replicate(stereo, nominal: tuple, rng) -> tuple:
+def _stereo_replicate(stereo, nominal: tuple, normals: np.ndarray) -> tuple:
     if stereo is None:
         return nominal
-    return stereo.replicate(rng.standard_normal(stereo.free_parameters))
+    return stereo.replicate(normals)
