@@ -290,6 +290,22 @@ def test_the_interpolation_bound_is_an_eighth_of_the_second_difference():
         np.median(interpolation_point_bounds(noisy, index, np.zeros(len(index))))
 
 
+def test_a_crease_between_raster_points_counts_at_the_points_beside_it():
+    # d = s |rx - 4.5|: the slope turns from -s to +s between points 4 and 5, so only the
+    # triples centred on 4 and 5 see it (Δ² = s), and over two steps those centred on 3..6
+    # (s/4, 3s/4, 3s/4, s/4). The largest around points 3..6: s over one step, 3s/4 over
+    # two; 0 over one step around the others, which caps them. The smallest of three
+    # around each point is 0 everywhere.
+    s = 0.1
+    rx = np.arange(10)
+    index = np.column_stack([np.tile(rx, 3), np.repeat([0, 1, 2], 10)])
+    creased = s * np.abs(index[:, 0] - 4.5)
+    bounds = interpolation_point_bounds(creased, index, np.zeros(len(index)))
+    beside = np.isin(index[:, 0], [3, 4, 5, 6])
+    np.testing.assert_allclose(bounds[beside], 0.75 * s / 8)
+    np.testing.assert_allclose(bounds[~beside], 0.0, atol=1e-15)
+
+
 def test_the_material_maps_of_an_empty_box_are_empty():
     # a scene without ground truth has an empty box of valid pixels
     model = UncertaintyModel(0.03, "default", materials={TRANSLUCENT: Sensor1Material(2.0, 0.03)})
@@ -306,7 +322,8 @@ def test_curvature_under_sensor1s_noise_is_read_over_two_raster_steps():
     noise = np.full(len(index), 0.01**2)
     curved = 0.5 * 0.02 * rx**2.0 + rng.normal(0.0, 0.01, len(index))
     ratio = np.median(interpolation_point_bounds(curved, index, noise)) / (0.02 / 8)
-    assert 0.5 < ratio < 1.2
+    # the largest of three noisy triples reads a curvature at the noise's level high
+    assert 0.8 < ratio < 1.6
     # a step beside the point is capped at the one-step triples' noise, not 100 / 4 / 8 px
     stepped = np.where(rx >= 20, 100.0, 0.0) + rng.normal(0.0, 0.01, len(index))
     bounds = interpolation_point_bounds(stepped, index, noise)

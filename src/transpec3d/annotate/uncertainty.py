@@ -42,9 +42,17 @@ variance map (:class:`UncertaintyComponents`); u is the square root of their sum
     TMRP interpolates linearly across a triangle; where the surface curves, the error at the
     middle of an edge of raster length 1 is ``|Δ²d| / 8`` (Δ²d the second difference of
     the points' disparities along the raster: the ``h² f''/8`` of linear interpolation).
-    Per point, ``(c_x + c_y) / 8`` with ``c`` the smallest |Δ²d| of the three raster
-    triples around the point along x and y (so that a step to another surface on one side
-    does not count), its noise part ``6 σ_d²`` removed. The triples span two raster steps
+    Per point, ``(c_x + c_y) / 8`` with ``c`` the largest |Δ²d| of the three raster
+    triples around the point along x and y that span no step (|Δ²d| at most
+    :data:`EDGE_JUMP_PX` per raster step²: a step to another surface on one side does not
+    count), the smallest where all three do, its noise part ``6 σ_d²`` removed. The
+    largest, because a crease (two facets meeting between raster points i and i+1: a rim,
+    a kink in a profile) puts its whole change of slope into the triples centred on i and
+    i+1 and none into the others, and a crease across the raster passes through the cells
+    of the points beside those too. The smallest of the three missed creases: on the
+    simulator's objects the pixels where this term matters covered 80-92 % instead of
+    95 %. (Where the curvature is as small as the noise, the largest of three noisy
+    triples reads it up to 1.4 times too large.) The triples span two raster steps
     (``|Δ²₂d| / 4``: 4x the signal, the same noise, so that a limb's curvature is not lost
     under sensor1's noise), capped at the one-step value plus 3 times its noise ``√6 σ_d``
     (a step beside the point is in the two-step triples, not in the one-step triple on its
@@ -577,9 +585,11 @@ def _gentler_step(grids, axis):
 def interpolation_point_bounds(disparity, raster_index, point_variances) -> np.ndarray:
     """Per point, the interpolation error bound ``(c_x + c_y) / 8`` (px, (N,)).
 
-    ``c`` is along each raster axis the smallest |second difference| of the disparities
-    among the three raster triples centred on the point and its two neighbours (missing
-    points: no triple; none at all: 0), less the noise's share ``6 σ_d²`` in quadrature:
+    ``c`` is along each raster axis the largest |second difference| of the disparities
+    among the three raster triples centred on the point and its two neighbours that span no
+    step (at most :data:`EDGE_JUMP_PX` per raster step²), the smallest where all three do
+    (missing points: no triple; none at all: 0), less the noise's share ``6 σ_d²`` in
+    quadrature:
     over two raster steps (divided by 4), capped at the one-step value plus
     ``3 √6 σ_d``, and over one step where there is no two-step triple.
 
@@ -594,12 +604,12 @@ def interpolation_point_bounds(disparity, raster_index, point_variances) -> np.n
 
     Examples
     --------
-    A parabola d = rx² along one raster row (second difference 2 everywhere): 2/8.
+    A parabola d = 0.5 rx² along one raster row (second difference 1 everywhere): 1/8.
 
     >>> rx = np.arange(6)
     >>> index = np.column_stack([np.tile(rx, 2), np.repeat([0, 1], 6)])
-    >>> interpolation_point_bounds(index[:, 0] ** 2.0, index, np.zeros(12))[:6].tolist()
-    [0.25, 0.25, 0.25, 0.25, 0.25, 0.25]
+    >>> interpolation_point_bounds(0.5 * index[:, 0] ** 2.0, index, np.zeros(12))[:6].tolist()
+    [0.125, 0.125, 0.125, 0.125, 0.125, 0.125]
     """
     if len(raster_index) == 0:
         return np.zeros(0)
@@ -608,7 +618,7 @@ def interpolation_point_bounds(disparity, raster_index, point_variances) -> np.n
     noise = np.nan_to_num(noise, nan=0.0)
     bound = np.zeros(len(rows))
     for axis in (0, 1):
-        curvature = _smallest_curvature(grid, noise, axis)
+        curvature = _point_curvature(grid, noise, axis)
         bound += curvature[rows, columns]
     return bound / _INTERPOLATION_DIVISOR
 
@@ -682,14 +692,14 @@ def _raster_grids(values, raster_index, border: int = 0):
     return grids, rows, columns
 
 
-def _smallest_curvature(grid, noise, axis):
+def _point_curvature(grid, noise, axis):
     """|Δ²| per raster step² along `axis` of the grid (NaN: no point), de-noised (0 where
     none): over two raster steps where the point has such triples, capped at the one-step
     value plus :data:`_CURVATURE_CAP_SIGMAS` times its noise; else over one step."""
     moved = np.moveaxis(grid, axis, 1)
     noise_6 = 6.0 * np.moveaxis(noise, axis, 1)
-    one_step = _smallest_second_difference(moved, noise_6, 1)
-    two_steps = _smallest_second_difference(moved, noise_6, 2)
+    one_step = _second_difference_beside(moved, noise_6, 1)
+    two_steps = _second_difference_beside(moved, noise_6, 2)
     # in place, the cap first: min(two steps, cap), one step where there are no two
     curvature = np.sqrt(noise_6, out=noise_6)
     curvature *= _CURVATURE_CAP_SIGMAS
@@ -699,10 +709,11 @@ def _smallest_curvature(grid, noise, axis):
     return np.moveaxis(np.nan_to_num(curvature, nan=0.0, copy=False), 1, axis)
 
 
-def _smallest_second_difference(moved, noise_6, spacing):
+def _second_difference_beside(moved, noise_6, spacing):
     """``|d(i + k) - 2 d(i) + d(i - k)| / k²`` along axis 1 (k = `spacing` raster steps),
-    its noise `noise_6` (``6 σ²``) removed in quadrature, the smallest of the triples
-    centred on each point and its two neighbours (NaN where none)."""
+    its noise `noise_6` (``6 σ²``) removed in quadrature: of the triples centred on each
+    point and its two neighbours the largest that spans no step (at most
+    :data:`EDGE_JUMP_PX` / k²), the smallest where all do (NaN where none)."""
     k = spacing
     second = np.full_like(moved, np.nan)  # in `moved`'s memory order, as the ones below
     inner = second[:, k:-k]  # in place: the NaN of a missing point carries through
@@ -718,7 +729,13 @@ def _smallest_second_difference(moved, noise_6, spacing):
     smallest = second.copy(order="K")
     np.fmin(smallest[:, 1:], second[:, :-1], out=smallest[:, 1:])
     np.fmin(smallest[:, :-1], second[:, 1:], out=smallest[:, :-1])
-    return smallest
+    # NaN: no triple, or one over a step (a NaN compares False)
+    smooth = np.where(second <= EDGE_JUMP_PX / k**2, second, np.nan)
+    largest = smooth.copy(order="K")
+    np.fmax(largest[:, 1:], smooth[:, :-1], out=largest[:, 1:])
+    np.fmax(largest[:, :-1], smooth[:, 1:], out=largest[:, :-1])
+    np.copyto(largest, smallest, where=np.isnan(largest))
+    return largest
 
 
 # --- per pixel: the fields of the table angle and the calibration --------------------------
