@@ -143,10 +143,10 @@ def bootstrap_samples(inputs: BootstrapInputs, sensor2_raw: tuple, replicates: i
     rng = np.random.default_rng(seed)
     stereo_columns = 0 if inputs.stereo is None else inputs.stereo.free_parameters
     # the stereo step, then the four table moves, then the scale factor
-    normals = _matched_normals(rng, replicates, stereo_columns + _TABLE_MOVES + 1)
+    gaussian = _matched_normals(rng, replicates, stereo_columns + _TABLE_MOVES + 1)
     axes = _axis_replicates(inputs.ball_centres_gt, rng, replicates)
     samples = []
-    for axis_gt, drawn in zip(axes, normals, strict=True):
+    for axis_gt, drawn in zip(axes, gaussian, strict=True):
         scale = _scale_replicate(inputs, drawn[-1])
         T_wcs_to_gt = frame_from_layout(_hemisphere_replicate(inputs.hemispheres_sensor1, rng),
                                         inputs.nominal_centres)
