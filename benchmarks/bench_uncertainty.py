@@ -19,7 +19,7 @@ printed beside it. The ground truth is compared with the analytic truth on the p
 :func:`transpec3d.sim.truth_compare.scored_pixels`).
 
 A second set annotates one scene capture (seed 0, the default biases) with the rig of each
-of :data:`SEEDS` calibration seeds (seed 0's calibration scans are those of that capture,
+of :data:`CHECK_SEEDS` calibration seeds (seed 0's calibration scans are those of that capture,
 seed k > 0's come from ``simulate --scenes 0 --seed k``): there sensor1's noise and the
 table's stops are the same for every rig, so the scatter across the rigs is the
 calibration's, to check that term on its own.
@@ -28,7 +28,8 @@ Everything is cached under ``bench_out/uncertainty`` (captures, rig files, per s
 the scored pixels' errors and variances, under the digests of the rig file and of the
 uncertainty model's source, so that a rig calibrated again, or a changed model, is annotated
 again); delete a rig file to calibrate it again, or the folder to start again. A first run
-of the default settings takes about 30 minutes.
+of the default settings simulates and calibrates 72 + 35 captures (about 10 s each to
+calibrate); with those cached, annotating everything again took 24.5 minutes.
 
 Prints:
 
@@ -74,7 +75,11 @@ from _captures import OUT, ensure_capture
 from _error_budget import labelled_truth, print_error_budget
 
 SCENES = 20
-SEEDS = 36
+#: Replicates of the proof: a group's coverage carries about ± 1-2 points from their scatter
+#: at 72 (at 36 a u-decile landed at 92.9 ± 2.1 % where 72 gave 93.5 ± 1.3 %).
+SEEDS = 72
+#: Calibration seeds of the one-capture checks.
+CHECK_SEEDS = 36
 SCALE = 0.5
 LIGHTINGS = 1
 #: Target band of the z-score's standard deviation and of the 95 % interval's coverage.
@@ -97,7 +102,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=SCENES)
     parser.add_argument("--seeds", type=int, default=SEEDS, help="independent replicates")
-    parser.add_argument("--check-seeds", type=int, default=SEEDS,
+    parser.add_argument("--check-seeds", type=int, default=CHECK_SEEDS,
                         help="calibration seeds of the one-capture checks")
     parser.add_argument("--timing-only", action="store_true",
                         help="only annotate's time with the uncertainty against without")
