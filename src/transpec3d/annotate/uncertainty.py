@@ -52,7 +52,7 @@ variance map (:class:`UncertaintyComponents`); u is the square root of their sum
     of the points beside those too. The smallest of the three missed creases: on the
     simulator's objects the pixels where this term matters covered 80-92 % instead of
     95 %. (Where the curvature is as small as the noise, the largest of three noisy
-    triples reads it up to 1.4 times too large.) The triples span two raster steps
+    triples reads it about 1.4 times too large.) The triples span two raster steps
     (``|Δ²₂d| / 4``: 4x the signal, the same noise, so that a limb's curvature is not lost
     under sensor1's noise), capped at the one-step value plus 3 times its noise ``√6 σ_d``
     (a step beside the point is in the two-step triples, not in the one-step triple on its

@@ -199,7 +199,7 @@ def _table_errors(sigma_deg: float, normals: np.ndarray) -> tuple[np.ndarray, fl
     """Angle errors (degrees) of the prism's two table moves, and of the specimen's turn from
     sensor1's scan at 0 to sensor2's at α_S (the difference of those two moves' errors),
     from four standard normal draws."""
-    errors = sigma_deg * np.asarray(normals, dtype=float)
+    errors = sigma_deg * normals
     return errors[:2], float(errors[3] - errors[2])
 
 

@@ -12,9 +12,9 @@ re-fitted by one undamped Gauss–Newton step from the nominal solution. For a l
 fit that step is ``-(JᵀJ)⁻¹ Jᵀ ε``, so the replicates are draws of ``N(0, σ² N⁻¹)`` with N
 the normal matrix of the shared parameters, each view's board pose eliminated (its Schur
 complement); they are drawn as such, from standard normal draws the caller makes
-(:mod:`transpec3d.rig.bootstrap` makes them with exact sample moments). The replicates differ from the nominal by a few
-hundredths of a pixel of reprojection, where the fit is linear, so this is exact to first
-order. Over 36 simulated calibration seeds the truth's z-scores in these replicates have an
+(:mod:`transpec3d.rig.bootstrap` makes them with exact sample moments). The replicates
+differ from the nominal by a few hundredths of a pixel of reprojection, where the fit is
+linear, so this is exact to first order. Over 36 simulated calibration seeds the truth's z-scores in these replicates have an
 RMS near 1 in every camera parameter (benchmarks/bench_uncertainty.py prints the check).
 
 What the residuals cannot show — a bias every corner detection shares — the bootstrap does
